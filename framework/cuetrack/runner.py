@@ -1,6 +1,8 @@
 """Running a tracker over a source: the loop every command shares.
 
 Timing covers ``tracker.step`` only, so the reported frames per second exclude image decoding.
+Every frame passes the camera-health check first (:mod:`cuetrack.io.camera_health`): a black,
+blank or frozen camera is unobserved for that frame.
 """
 
 from __future__ import annotations
@@ -12,6 +14,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from cuetrack.interfaces import Estimate, Frame, Tracker
+from cuetrack.io.camera_health import CameraHealth, CameraHealthConfig
 
 
 @dataclass
@@ -26,6 +29,8 @@ class RunResult:
     states : list of str
     step_seconds : (F,) float64, time spent in ``tracker.step``
     interrupted : bool
+    camera_faults : dict of (camera, kind) to int
+        Frames the camera-health check flagged (the camera was unobserved there).
     """
 
     frames: np.ndarray
@@ -35,6 +40,7 @@ class RunResult:
     step_seconds: np.ndarray
     interrupted: bool = False
     extra: dict[str, float] = field(default_factory=dict)
+    camera_faults: dict[tuple[int, str], int] = field(default_factory=dict)
 
     @property
     def fps(self) -> float:
@@ -54,8 +60,12 @@ def run_tracker(
     on_estimate: Callable[[Frame, Estimate], None] | None = None,
     max_frames: int | None = None,
     progress: Callable[[], None] | None = None,
+    camera_health: CameraHealthConfig | None = None,
 ) -> RunResult:
     """Step ``tracker`` through ``frames``; ``on_estimate`` sees every (frame, estimate).
+
+    ``camera_health`` sets the thresholds of the camera-health check (None: the defaults; the
+    check is off with ``enabled=False``); ``on_estimate`` sees the checked frame.
 
     A KeyboardInterrupt ends the loop early and is re-raised by the caller's choice: the result
     up to that point is returned with ``interrupted=True``.
@@ -66,10 +76,12 @@ def run_tracker(
     states: list[str] = []
     secs: list[float] = []
     interrupted = False
+    health = CameraHealth(camera_health if camera_health is not None else CameraHealthConfig())
     try:
         for frame in frames:
             if max_frames is not None and len(idx) >= max_frames:
                 break
+            frame = health.check(frame)
             t0 = time.perf_counter()
             estimate = tracker.step(frame)
             secs.append(time.perf_counter() - t0)
@@ -90,4 +102,5 @@ def run_tracker(
         states=states,
         step_seconds=np.asarray(secs, dtype=np.float64),
         interrupted=interrupted,
+        camera_faults=dict(health.counts),
     )

@@ -103,6 +103,11 @@ def summarise(result: Any, source: Any) -> list[str]:
     skipped = getattr(source, "skipped_images", 0)
     if skipped:
         lines.append(f"unreadable images skipped: {skipped}")
+    from cuetrack.io.camera_health import fault_summary
+
+    faults = fault_summary(result.camera_faults)
+    if faults:
+        lines.append(faults)
     if getattr(source, "dropped_frames", None) is not None:  # a live source
         lines.append(source.live_report())
     if getattr(source, "recorded_frames", None) is not None:
@@ -116,13 +121,14 @@ def one_line_warnings() -> Iterator[None]:
     a short video, grey images) as one ``cuetrack: warning: <message>`` line each; they are about
     the user's files, so the source line Python would show is noise. Other warnings are unchanged.
     """
+    from cuetrack.io.camera_health import CameraFaultWarning
     from cuetrack.io.sequence import SequenceWarning
 
     with warnings.catch_warnings():  # restores showwarning on exit
         show_default = warnings.showwarning
 
         def show(message, category, filename, lineno, file=None, line=None):  # type: ignore[no-untyped-def]
-            if issubclass(category, SequenceWarning):
+            if issubclass(category, (SequenceWarning, CameraFaultWarning)):
                 print(f"cuetrack: warning: {' '.join(str(message).split())}", file=sys.stderr)
             else:
                 show_default(message, category, filename, lineno, file, line)
@@ -140,6 +146,7 @@ def _track(cfg: Any) -> None:
     from hydra.core.hydra_config import HydraConfig
     from tqdm import tqdm
 
+    from cuetrack.io.camera_health import CameraHealthConfig
     from cuetrack.io.tracks import TracksWriter
     from cuetrack.runner import run_tracker
 
@@ -162,6 +169,7 @@ def _track(cfg: Any) -> None:
             on_estimate=lambda f, e: writer.write(f.index, f.timestamp, e),
             max_frames=cfg.max_frames,
             progress=bar.update,
+            camera_health=CameraHealthConfig(**cfg.camera_health),
         )
         if writer.n_rows == 0 and not result.interrupted:
             writer.open()  # no frames (max_frames=0): the header alone

@@ -2,10 +2,12 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 from hydra.core.config_store import ConfigStore
+
+from cuetrack.io.camera_health import CameraHealthConfig
 
 
 @dataclass
@@ -37,6 +39,9 @@ class TrackConfig:
     record : str or None
         A folder to save the frames delivered by the source as a sequence folder (replayable
         with ``sequence=DIR``); a non-empty folder is refused unless ``overwrite``.
+    camera_health : CameraHealthConfig
+        Thresholds of the check that treats a black, blank or frozen camera as unobserved
+        (cuetrack.io.camera_health): ``camera_health.enabled=false`` turns it off.
     """
 
     tracker: Any = None
@@ -50,6 +55,7 @@ class TrackConfig:
     max_frames: Any = None
     source: Any = None
     record: Any = None
+    camera_health: CameraHealthConfig = field(default_factory=CameraHealthConfig)
 
 
 def store_command_schemas() -> None:

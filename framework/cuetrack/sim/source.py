@@ -35,6 +35,11 @@ class SimulatedSource:
     seed : int
     n_frames : int or None
         None: the scenario's duration times fps.
+    loop_frames : int or None
+        Render only the first ``loop_frames`` frames (once, kept in memory) and deliver them over
+        and over with increasing timestamps: a stream of ``n_frames`` frames for long-run (soak)
+        tests at the cost of ``loop_frames`` renders. The ground truth loops with the images;
+        a scenario whose trajectory ends where it starts loops without a jump.
     **overrides
         :class:`SimulateConfig` fields (``fps=30, width=320, camera={"baseline": 0.3}``).
 
@@ -65,6 +70,8 @@ class SimulatedSource:
         scenario: str | os.PathLike[str] | ScenarioConfig | SimulateConfig | dict | DictConfig = "walk",
         seed: int = 0,
         n_frames: int | None = None,
+        *,
+        loop_frames: int | None = None,
         **overrides: Any,
     ) -> None:
         if isinstance(scenario, SimulateConfig):
@@ -85,6 +92,10 @@ class SimulatedSource:
         self.fps = self.scene.fps
         self._renderer: StereoRenderer | None = None
         self._frozen: dict[tuple[int, int], np.ndarray] = {}
+        if loop_frames is not None and not 1 <= loop_frames <= len(self):
+            raise ValueError(f"loop_frames must be in 1..{len(self)}, got {loop_frames}")
+        self.loop_frames = loop_frames
+        self._looped: dict[int, RenderedFrame] = {}
 
     @property
     def renderer(self) -> StereoRenderer:
@@ -104,11 +115,18 @@ class SimulatedSource:
         """``(4,)`` head centre (left-camera metres) and radius, or None outside the sequence."""
         if not 0 <= frame_index < len(self):
             return None
-        return self.scene.truth(self.timestamp(frame_index))
+        return self.scene.truth(self.timestamp(self._rendered_index(frame_index)))
 
     def truth_table(self) -> np.ndarray:
         """``(F, 4)`` ground truth of every frame (x, y, z, r)."""
-        return self.scene.truth_table()
+        table = self.scene.truth_table()
+        if self.loop_frames is None:
+            return table
+        return table[np.arange(len(self)) % self.loop_frames]
+
+    def _rendered_index(self, frame_index: int) -> int:
+        """The frame whose pixels frame ``frame_index`` shows (itself unless looping)."""
+        return frame_index if self.loop_frames is None else frame_index % self.loop_frames
 
     @property
     def groundtruth(self) -> Any:
@@ -122,7 +140,12 @@ class SimulatedSource:
         """Render frame ``frame_index`` without faults: images, label images, head visibility."""
         if not 0 <= frame_index < len(self):
             raise IndexError(f"frame {frame_index} outside 0..{len(self) - 1}")
-        return self.renderer.render(frame_index, frame_rng(self.config.seed, frame_index))
+        index = self._rendered_index(frame_index)
+        if self.loop_frames is None:
+            return self.renderer.render(index, frame_rng(self.config.seed, index))
+        if index not in self._looped:
+            self._looped[index] = self.renderer.render(index, frame_rng(self.config.seed, index))
+        return self._looped[index]
 
     def _fault(self, camera: int, t: float) -> FaultConfig | None:
         for fault in self.config.scenario.faults:
@@ -166,5 +189,7 @@ class SimulatedSource:
         cfg = self.config
         return (
             f"SimulatedSource({self.name!r}, seed={cfg.seed}, n_frames={len(self)}, "
-            f"{cfg.width}x{cfg.height} @ {cfg.fps:g} fps)"
+            f"{cfg.width}x{cfg.height} @ {cfg.fps:g} fps"
+            + ("" if self.loop_frames is None else f", loop_frames={self.loop_frames}")
+            + ")"
         )

@@ -63,7 +63,7 @@ def test_defaults_are_the_papers_rig():
 @pytest.mark.parametrize(
     ("kwargs", "message"),
     [
-        ({"scenario": "nope"}, "unknown scenario 'nope'; known: crouch"),
+        ({"scenario": "nope"}, "unknown scenario 'nope'; known: camera_fault, crouch"),
         ({"fps": -5.0}, "config 'fps': must be positive, got -5.0"),
         ({"n_frames": 0}, "config 'n_frames': must be at least 1"),
         ({"noise": {"std": -1}}, "config 'noise.std'"),
@@ -104,3 +104,26 @@ def test_config_hash_changes_with_pixels_not_with_output():
     assert config_hash(a) != config_hash(compose_config("walk", seed=2))
     assert config_hash(a) != config_hash(compose_config("walk", seed=1, noise={"std": 3.0}))
     assert OmegaConf.structured(a).scenario.name == "walk"
+
+
+def test_camera_faults_are_part_of_the_cache_key():
+    """A faulty scene never reuses the clean scene's cached folder (or another fault's)."""
+    from cuetrack.sim.sequence import cache_key
+
+    def with_fault(**fault):
+        scenario = OmegaConf.to_container(OmegaConf.structured(compose_config("walk").scenario))
+        scenario["faults"] = [{"camera": 1, "kind": "black", "t0": 1.0, "t1": 2.0, **fault}]
+        return compose_config(scenario)
+
+    clean = compose_config("walk")
+    keys = {cache_key(c) for c in (clean, with_fault(), with_fault(kind="frozen"),
+                                    with_fault(camera=0), with_fault(t1=2.5))}  # fmt: skip
+    assert len(keys) == 5
+
+
+def test_camera_fault_scenario_has_each_fault_kind_once():
+    cfg = compose_config("camera_fault")
+    assert [(f.camera, f.kind) for f in cfg.scenario.faults] == [
+        (1, "black"), (1, "frozen"), (1, "missing")
+    ]
+    assert all(f.t1 - f.t0 < 1.5 for f in cfg.scenario.faults)  # shorter than the PF's loss time

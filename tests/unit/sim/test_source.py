@@ -51,6 +51,21 @@ def test_memory_stays_flat_over_a_long_run():
     assert len(source) == 10_000
 
 
+def test_loop_frames_streams_a_long_run_from_a_few_renders():
+    source = SimulatedSource("walk", seed=0, n_frames=25, fps=10.0, loop_frames=4, **TINY)
+    assert len(source) == 25 and "loop_frames=4" in repr(source)
+    frames = list(source)
+    assert [f.timestamp for f in frames] == pytest.approx(np.arange(25) / 10.0)
+    assert frames[9].images[0] is frames[1].images[0]  # rendered once, delivered again
+    np.testing.assert_array_equal(source.truth_table()[9], source.truth_table()[1])
+    np.testing.assert_array_equal(source.truth_at(9), source.truth_at(1))
+    assert len(source._looped) == 4
+    plain = SimulatedSource("walk", seed=0, n_frames=4, fps=10.0, **TINY)
+    np.testing.assert_array_equal(frames[3].images[1], plain.frame(3).images[1])
+    with pytest.raises(ValueError, match="loop_frames"):
+        SimulatedSource("walk", n_frames=3, loop_frames=5, **TINY)
+
+
 def test_faults_black_frozen_missing():
     faults = [
         {"camera": 0, "kind": "black", "t0": 0.2, "t1": 0.4},
@@ -123,7 +138,7 @@ def test_cli_writes_a_sequence(tmp_path):
     ("args", "message"),
     [
         (["scenario=nope"], "cuetrack: config: In 'simulate': Could not find 'scenario/nope' "
-         "Available options in 'scenario': crouch, distractor"),
+         "Available options in 'scenario': camera_fault, crouch, distractor"),
         (["fps=-5"], "cuetrack: config 'fps': must be positive, got -5.0"),
         (["scenario.person.keyframes=[{t:0,x:30,z:2}]", "scenario.room.width=80"],
          "cuetrack: config 'scenario.person.keyframes': the head is outside both camera views"),
