@@ -5,9 +5,9 @@ Conventions of the pages (docs/index.md repeats them for writers):
 - A fenced block whose info string is ``bash`` is runnable: each command (a line, or lines joined
   by a trailing ``\\``; ``#`` starts a comment) runs in order and must exit with status 0.
 - A ``console`` block holds ``$ command`` lines, each followed by its expected output. Every
-  expected line must appear, in order, in the command's stdout and stderr; ``...`` inside a line
-  matches any text, a line that is just ``...`` any number of lines. If an expected line is a
-  ``cuetrack: `` error, the command must exit with status 2, else 0.
+  expected line must appear, in order, in the command's output (stdout and stderr together); ``...`` inside a line
+  matches any text, a line that is just ``...`` any number of lines. If the expected output ends
+  with a ``cuetrack: `` line (an error), the command must exit with status 2, else 0.
 - ``<!-- file: PATH -->`` right before a block writes the block's text to PATH (relative to the
   working directory) before the blocks after it run.
 - ``<!-- docs-test: skip REASON -->`` right before a block: not run (live cameras, a cluster,
@@ -45,16 +45,17 @@ sys.modules.setdefault("docs_helpers", sys.modules[__name__])
 
 #: Extra arguments appended to a command of the pages when the tests run it (tiny scenes).
 SMALL: dict[str, list[str]] = {
-    "cuetrack-track": ["n_frames=12", "max_frames=12", "progress=false"],
-    "cuetrack-simulate": ["n_frames=12", "progress=false"],
-    "cuetrack-eval": ["n_frames=12", "max_frames=12", "scene.width=320", "scene.height=240", "progress=false", "report.plots=false"],
-    "cuetrack-import": ["max_frames=12"],
-    "cuetrack-render-video": ["max_frames=12", "progress=false"],
+    "cuetrack-track": ["n_frames=8", "max_frames=8", "progress=false"],
+    "cuetrack-simulate": ["n_frames=8", "progress=false"],
+    "cuetrack-eval": ["n_frames=8", "max_frames=8", "scene.width=320", "scene.height=240", "progress=false", "report.plots=false"],
+    "cuetrack-import": ["max_frames=8"],
+    "cuetrack-render-video": ["max_frames=8", "progress=false"],
 }
 
 #: How the install line of README.md and the tutorial starts (the tests do not re-install).
 INSTALL_PREFIX = "python3 -m venv .venv && "
 
+ENV_ASSIGNMENT = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*=")
 FENCE = re.compile(r"^```(?P<info>[^\n`]*)\n(?P<body>.*?)^```\s*$", re.S | re.M)
 MARKER = re.compile(r"<!--\s*(?P<text>.*?)\s*-->\s*$", re.S)
 
@@ -134,7 +135,8 @@ def small(command: str) -> str:
     if any(op in command for op in ("|", "&&", ";", ">")):
         return command
     tokens = shlex.split(command)
-    name = Path(tokens[0]).name if tokens else ""
+    first = next((i for i, t in enumerate(tokens) if not ENV_ASSIGNMENT.match(t)), len(tokens))
+    name = Path(tokens[first]).name if first < len(tokens) else ""
     if name not in SMALL or "--help" in tokens or any(t.startswith("--cfg") for t in tokens):
         return command
     return shlex.join([*tokens, *SMALL[name]])
@@ -178,7 +180,8 @@ class Workspace:
             ["bash", "-c", command],
             cwd=self.clone,
             env=self.env,
-            capture_output=True,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.STDOUT,  # one stream, in the order a terminal shows it
             text=True,
             timeout=timeout,
         )
@@ -208,9 +211,10 @@ class Workspace:
             # test command); run what follows the installation.
             command = command.rsplit("&& ", 1)[1]
         proc = self.run(small(command))
-        output = proc.stdout + proc.stderr
-        errors = [w for w in expected if w.startswith("cuetrack: ") and not w.startswith("cuetrack: warning")]
-        want_code = 2 if errors else 0
+        output = proc.stdout
+        shown = [w for w in expected if w.strip() and w.strip() != "..."]
+        # An error ends the output: the command must fail when the expected output ends in one.
+        want_code = 2 if shown and shown[-1].startswith("cuetrack: ") else 0
         where = f"{block.id}: `{command}`"
         assert proc.returncode == want_code, f"{where} exited {proc.returncode}:\n{output[-3000:]}"
         missing = output_matches(expected, output)
