@@ -103,11 +103,39 @@ class Camera:
             ok[ok] = np.hypot(xy[:, 0], xy[:, 1]) <= self.max_radius
         uv = np.full((points_cam.shape[0], 2), np.nan)
         if np.any(ok):
-            pts = np.ascontiguousarray(points_cam[ok])
-            zero = np.zeros(3)
-            projected, _ = cv2.projectPoints(pts, zero, zero, self.K, self.D)
-            uv[ok] = projected.reshape(-1, 2)
+            pts = points_cam if ok.all() else points_cam[ok]
+            if self.D.size > 12 and np.any(self.D[12:14]):  # a tilted sensor: OpenCV's own code
+                zero = np.zeros(3)
+                projected, _ = cv2.projectPoints(np.ascontiguousarray(pts), zero, zero, self.K, self.D)
+                uv[ok] = projected.reshape(-1, 2)
+            else:
+                uv[ok] = self._distort(pts)
         return uv, in_front
+
+    def _distort(self, pts: np.ndarray) -> np.ndarray:
+        """``cv2.projectPoints`` with zero pose, in numpy: the same operations in the same order.
+
+        Bit for bit the same pixels as OpenCV (tests compare) for every model without sensor tilt,
+        at a tenth of the cost for a few thousand points (the particle filter projects every
+        particle into every camera every frame). Like OpenCV it ignores the skew ``K[0, 1]``.
+        ``pts`` (M, 3) in front of the camera; returns (M, 2).
+        """
+        k = np.zeros(14)
+        k[: min(self.D.size, 14)] = self.D[:14]
+        z = 1.0 / pts[:, 2]
+        x = pts[:, 0] * z
+        y = pts[:, 1] * z
+        r2 = x * x + y * y
+        r4 = r2 * r2
+        r6 = r4 * r2
+        a1 = 2 * x * y
+        a2 = r2 + 2 * x * x
+        a3 = r2 + 2 * y * y
+        cdist = 1 + k[0] * r2 + k[1] * r4 + k[4] * r6
+        icdist2 = 1.0 / (1 + k[5] * r2 + k[6] * r4 + k[7] * r6)
+        xd = x * cdist * icdist2 + k[2] * a1 + k[3] * a2 + k[8] * r2 + k[9] * r4
+        yd = y * cdist * icdist2 + k[2] * a3 + k[3] * a1 + k[10] * r2 + k[11] * r4
+        return np.stack([xd * self.K[0, 0] + self.K[0, 2], yd * self.K[1, 1] + self.K[1, 2]], axis=1)
 
     def inside(self, uv: np.ndarray, margin: float = 0.0) -> np.ndarray:
         """``(N,) bool``: pixel coordinates ``(N, 2)`` lie inside the image (NaN is outside).

@@ -19,6 +19,7 @@ import cv2
 import numpy as np
 
 from cuetrack.interfaces import Frame
+from cuetrack.vision import kernels
 
 HUE_RANGE = 180  # OpenCV 8-bit hue is degrees / 2
 
@@ -122,7 +123,12 @@ def _tables(binning: HsvBinning) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return binning.channel_lut(), binning.code_weights(), binning.key_table()
 
 
-def hsv_to_bins(hsv: np.ndarray, binning: HsvBinning) -> np.ndarray:
+@lru_cache(maxsize=16)
+def _key_table_as(binning: HsvBinning, dtype: np.dtype) -> np.ndarray:
+    return _tables(binning)[2].astype(dtype)
+
+
+def hsv_to_bins(hsv: np.ndarray, binning: HsvBinning, dtype: type = np.int32) -> np.ndarray:
     """Bin index image of an OpenCV 8-bit HSV image.
 
     Parameters
@@ -131,23 +137,25 @@ def hsv_to_bins(hsv: np.ndarray, binning: HsvBinning) -> np.ndarray:
         H in [0, 180), S and V in [0, 255] (``cv2.COLOR_BGR2HSV``).
     binning : HsvBinning
 
+    dtype : integer type of the result (``np.uint16`` holds any binning of up to 65536 bins)
+
     Returns
     -------
-    (H, W) int32
+    (H, W) int32 (or ``dtype``)
         Bin index in ``[0, binning.n_bins)``.
     """
     hsv = np.ascontiguousarray(hsv, dtype=np.uint8)
     if hsv.ndim != 3 or hsv.shape[2] != 3:
         raise ValueError(f"expected an (H, W, 3) HSV image, got shape {hsv.shape}")
     if hsv.size == 0:
-        return np.zeros(hsv.shape[:2], dtype=np.int32)
+        return np.zeros(hsv.shape[:2], dtype=dtype)
     if binning.n_keys > 65536:  # keys would not fit uint16: fine binnings take the plain numpy path
-        return binning.bins_of(hsv[..., 0], hsv[..., 1], hsv[..., 2]).astype(np.int32)
+        return binning.bins_of(hsv[..., 0], hsv[..., 1], hsv[..., 2]).astype(dtype)
     lut, weights, table = _tables(binning)
     codes = cv2.LUT(hsv, lut)
     # uint16 input keeps cv2.transform's output in uint16 (keys < 65536; exact small integers).
     keys = cv2.transform(codes.astype(np.uint16), weights)
-    return np.take(table, keys.reshape(hsv.shape[:2]))
+    return np.take(_key_table_as(binning, np.dtype(dtype)), keys.reshape(hsv.shape[:2]))
 
 
 def hsv_bin_image(
@@ -178,12 +186,128 @@ def hsv_bin_image(
     return hsv_to_bins(cv2.cvtColor(bgr, cv2.COLOR_BGR2HSV), binning)
 
 
-def frame_hsv(frame: Frame, cam: int) -> np.ndarray | None:
-    """The ``(H, W, 3) uint8`` HSV image of camera ``cam``, computed once per frame; None if absent."""
-    image = frame.images[cam]
+class LazyImage:
+    """A per-pixel derived image of one camera frame, computed only inside the rectangles asked for.
+
+    The tracking cues look at the part of the image the particle cloud covers, typically a few
+    percent of it; converting and binning only that part keeps their cost independent of the
+    image size. The image is a full-size buffer (optionally with a ``pad``-pixel border of
+    ``fill``, where samples outside the image can land harmlessly) whose computed part is always
+    one rectangle: a request outside it grows the rectangle to the union, computing only the
+    (at most four) new strips. Because ``compute`` is per-pixel (colour conversion, table
+    look-ups), every pixel has the same value whichever rectangles were asked for, in whatever
+    order: results never depend on the restriction.
+
+    Parameters
+    ----------
+    shape : (height, width) of the image (without the border)
+    channels : int
+        0 for a 2-d image, else the size of the last axis.
+    dtype : numpy dtype of the buffer
+    compute : callable ``(y0, y1, x0, x1) -> (y1 - y0, x1 - x0[, channels]) array``
+    pad : int
+        Border width around the image (buffer index ``[pad + row, pad + col]``).
+    fill : int
+        Value of the border.
+    """
+
+    def __init__(
+        self,
+        shape: tuple[int, int],
+        channels: int,
+        dtype: np.dtype | type,
+        compute,
+        pad: int = 0,
+        fill: int = 0,
+    ) -> None:
+        self.height, self.width = int(shape[0]), int(shape[1])
+        self.pad = int(pad)
+        self._compute = compute
+        full = (self.height + 2 * self.pad, self.width + 2 * self.pad) + ((channels,) if channels else ())
+        self.buffer = np.empty(full, dtype=dtype)  # np.empty: pages outside the region stay untouched
+        if self.pad:
+            p = self.pad
+            self.buffer[:p] = fill
+            self.buffer[-p:] = fill
+            self.buffer[:, :p] = fill
+            self.buffer[:, -p:] = fill
+        self.box: tuple[int, int, int, int] | None = None  # computed rows y0:y1, columns x0:x1
+
+    def ensure(self, y0: int, y1: int, x0: int, x1: int) -> np.ndarray:
+        """Compute rows ``y0:y1`` and columns ``x0:x1`` (clipped to the image); return :attr:`buffer`."""
+        y0, y1 = max(int(y0), 0), min(int(y1), self.height)
+        x0, x1 = max(int(x0), 0), min(int(x1), self.width)
+        if y0 >= y1 or x0 >= x1:
+            return self.buffer
+        if self.box is None:
+            self._fill(y0, y1, x0, x1)
+            self.box = (y0, y1, x0, x1)
+            return self.buffer
+        oy0, oy1, ox0, ox1 = self.box
+        if y0 >= oy0 and y1 <= oy1 and x0 >= ox0 and x1 <= ox1:
+            return self.buffer
+        uy0, uy1, ux0, ux1 = min(y0, oy0), max(y1, oy1), min(x0, ox0), max(x1, ox1)
+        # The union minus the old rectangle: full-width strips above and below, and the
+        # left and right parts beside the old rectangle.
+        for strip in ((uy0, oy0, ux0, ux1), (oy1, uy1, ux0, ux1), (oy0, oy1, ux0, ox0), (oy0, oy1, ox1, ux1)):
+            if strip[0] < strip[1] and strip[2] < strip[3]:
+                self._fill(*strip)
+        self.box = (uy0, uy1, ux0, ux1)
+        return self.buffer
+
+    def full(self) -> np.ndarray:
+        """The whole image (computed), without the border."""
+        self.ensure(0, self.height, 0, self.width)
+        p = self.pad
+        return self.buffer[p : p + self.height, p : p + self.width] if p else self.buffer
+
+    def _fill(self, y0: int, y1: int, x0: int, x1: int) -> None:
+        p = self.pad
+        self.buffer[p + y0 : p + y1, p + x0 : p + x1] = self._compute(y0, y1, x0, x1)
+
+
+def frame_hsv_lazy(frame: Frame, cam: int) -> LazyImage | None:
+    """The camera's HSV image as a :class:`LazyImage` (``(H, W, 3) uint8``), one per frame; None if absent."""
+    image = frame.images[cam] if cam < frame.n_cameras else None
     if image is None:
         return None
-    return frame.cache.get(("hsv", cam), lambda: cv2.cvtColor(image, cv2.COLOR_BGR2HSV))
+
+    def make() -> LazyImage:
+        def convert(y0: int, y1: int, x0: int, x1: int) -> np.ndarray:
+            return cv2.cvtColor(image[y0:y1, x0:x1], cv2.COLOR_BGR2HSV)
+
+        return LazyImage(image.shape[:2], 3, np.uint8, convert)
+
+    return frame.cache.get(("hsv_lazy", cam), make)
+
+
+def frame_bins_lazy(frame: Frame, cam: int, binning: HsvBinning) -> LazyImage | None:
+    """The camera's bin image as a :class:`LazyImage` ``(H + 2, W + 2) uint16`` with a 1-pixel border.
+
+    The border holds the out-of-range bin ``binning.n_bins``: a sample clipped to one pixel
+    outside the image lands there and counts in no bin. Computed from :func:`frame_hsv_lazy`, so
+    the colour conversion is shared with every other cue. None where the camera has no image.
+    """
+    hsv = frame_hsv_lazy(frame, cam)
+    if hsv is None:
+        return None
+
+    def make() -> LazyImage:
+        def convert(y0: int, y1: int, x0: int, x1: int) -> np.ndarray:
+            return hsv_to_bins(hsv.ensure(y0, y1, x0, x1)[y0:y1, x0:x1], binning, np.uint16)
+
+        return LazyImage((hsv.height, hsv.width), 0, np.uint16, convert, pad=1, fill=binning.n_bins)
+
+    return frame.cache.get(("hsv_bins_lazy", cam, binning), make)
+
+
+def frame_hsv(frame: Frame, cam: int) -> np.ndarray | None:
+    """The ``(H, W, 3) uint8`` HSV image of camera ``cam``, computed once per frame; None if absent.
+
+    Shares its buffer with :func:`frame_hsv_lazy` (the cues' region-restricted conversion).
+    """
+    lazy = frame_hsv_lazy(frame, cam)
+    return None if lazy is None else lazy.full()
 
 
 def frame_bins(
@@ -395,3 +519,79 @@ def bhattacharyya_distance(p: np.ndarray, q: np.ndarray) -> np.ndarray:
     """
     coefficient = bhattacharyya_coefficient(p, q)
     return np.sqrt(np.maximum(0.0, 1.0 - coefficient))
+
+
+def _grid_inputs(centres: np.ndarray, half_sizes: np.ndarray, samples_per_side: int):
+    centres = np.asarray(centres, dtype=np.float64).reshape(-1, 2)
+    half = np.asarray(half_sizes, dtype=np.float64).reshape(-1)
+    s = int(samples_per_side)
+    offsets = (2.0 * np.arange(s) + 1.0) / s - 1.0
+    ok = np.isfinite(centres).all(axis=1) & np.isfinite(half) & (half >= 0)
+    # The same substitutions as square_sample_points: a non-region lands far outside.
+    cu = np.where(ok, centres[:, 0], -1e9)
+    cv = np.where(ok, centres[:, 1], -1e9)
+    hh = np.where(ok, half, 0.0)
+    return cu, cv, hh, offsets
+
+
+def grid_sample_bins(
+    bins: LazyImage,
+    centres: np.ndarray,
+    half_sizes: np.ndarray,
+    samples_per_side: int,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Bins of the :func:`square_sample_points` grids, read from a padded lazy bin image.
+
+    The same pixels as :func:`square_sample_points`, but a sample outside the image is clipped
+    onto the 1-pixel border of ``bins`` (which holds the out-of-range bin) instead of being
+    masked, and only the rectangle the in-image samples cover is binned
+    (:meth:`LazyImage.ensure`).
+
+    Parameters
+    ----------
+    bins : LazyImage
+        From :func:`frame_bins_lazy` (``pad = 1``, border = ``n_bins``).
+    centres : (N, 2) float64
+        Square centres (u, v) in pixels; NaN marks a region that does not exist.
+    half_sizes : (N,) float64
+        Half side lengths (NaN or negative: no region).
+    samples_per_side : int
+        ``S``; ``K = S * S`` samples per region, sample ``k = i * S + j`` at grid row ``i``,
+        column ``j``.
+
+    Returns
+    -------
+    sample_bins : (N, K) uint16
+        Bin index, ``n_bins`` for samples outside the image.
+    n_inside : (N,) int64
+        Samples inside the image.
+    """
+    cu, cv, hh, offsets = _grid_inputs(centres, half_sizes, samples_per_side)
+    rows, cols, n_inside, box = kernels.grid_coords(cu, cv, hh, offsets, bins.height, bins.width)
+    buffer = bins.buffer if box is None else bins.ensure(*box)
+    n, s = rows.shape
+    flat = ((rows + 1) * buffer.shape[1])[:, :, None] + (cols + 1)[:, None, :]
+    return np.take(buffer.reshape(-1), flat.reshape(n, s * s)), n_inside
+
+
+def grid_bhattacharyya(
+    bins: LazyImage,
+    centres: np.ndarray,
+    half_sizes: np.ndarray,
+    samples_per_side: int,
+    q: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Bhattacharyya coefficients against ``q`` of the grid samples of :func:`grid_sample_bins`.
+
+    All regions at once, without dense ``(N, n_bins)`` histograms: only the bins a region's
+    samples hit contribute (:func:`cuetrack.vision.kernels.grid_bhattacharyya`).
+
+    Returns
+    -------
+    coefficients : (N,) float64 in [0, 1]; 0 where no sample is inside the image.
+    n_inside : (N,) int64
+    """
+    cu, cv, hh, offsets = _grid_inputs(centres, half_sizes, samples_per_side)
+    rows, cols, n_inside, box = kernels.grid_coords(cu, cv, hh, offsets, bins.height, bins.width)
+    buffer = bins.buffer if box is None else bins.ensure(*box)
+    return kernels.grid_bhattacharyya(buffer, rows, cols, n_inside, q), n_inside

@@ -29,20 +29,15 @@ from cuetrack.interfaces import Estimate, Frame, ParticleViews, TargetInfo
 from cuetrack.vision.colour import (
     HsvBinning,
     bhattacharyya_distance,
-    frame_bins,
-    frame_hsv,
-    sample_bins_from_hsv,
+    frame_bins_lazy,
+    grid_bhattacharyya,
+    grid_sample_bins,
     sample_histograms,
-    sampled_bhattacharyya,
-    square_sample_points,
 )
 from cuetrack.vision.cue_utils import sum_over_cameras
 from cuetrack_plugins.body.params import BodyCueParams
 
 REGION_OFFSET_RADII = 2.0  # Eq. 16: the torso square is centred 2 r' below the head centre
-# Above this many samples per pixel of the image, binning the whole image once (and sharing it
-# through the frame cache) is cheaper than binning each sample.
-FULL_IMAGE_SAMPLE_FRACTION = 0.5
 
 
 def torso_regions(centres: np.ndarray, radii: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -97,34 +92,38 @@ class BodyHistogramCue:
     def _samples(
         self, frame: Frame, cam: int, centres: np.ndarray, radii: np.ndarray
     ) -> tuple[np.ndarray, np.ndarray] | None:
-        """Bins ``(N, K)`` and in-image mask ``(N, K)`` of the torso samples; None without an image."""
-        hsv = frame_hsv(frame, cam) if cam < frame.n_cameras else None
-        if hsv is None:
+        """Bins ``(N, K) uint16`` (``n_bins`` outside the image) and in-image counts ``(N,)``.
+
+        None where the camera has no image. Only the rectangle the samples cover is converted
+        and binned, once per frame for all cues (:func:`cuetrack.vision.colour.frame_bins_lazy`).
+        """
+        bins = frame_bins_lazy(frame, cam, self.binning)
+        if bins is None:
             return None
         region_centres, half = torso_regions(centres, radii)
-        flat, inside = square_sample_points(region_centres, half, self.samples_per_side, hsv.shape[:2])
-        if flat.size >= FULL_IMAGE_SAMPLE_FRACTION * hsv.shape[0] * hsv.shape[1]:
-            b = self.binning
-            bins = frame_bins(frame, cam, b.n_h, b.n_s, b.n_v, b.s_min, b.v_min)
-            return np.take(bins.reshape(-1), flat), inside
-        return sample_bins_from_hsv(hsv, flat, self.binning), inside
+        return grid_sample_bins(bins, region_centres, half, self.samples_per_side)
 
     def histograms(
         self, frame: Frame, cam: int, centres: np.ndarray, radii: np.ndarray
     ) -> tuple[np.ndarray, np.ndarray] | None:
         """Torso histograms ``(N, n_bins)`` and validity ``(N,)`` in camera ``cam`` (None: no image)."""
         samples = self._samples(frame, cam, centres, radii)
-        return None if samples is None else sample_histograms(*samples, self.n_bins)
+        if samples is None:
+            return None
+        sample_bins = samples[0]
+        inside = sample_bins < self.n_bins
+        return sample_histograms(np.minimum(sample_bins, self.n_bins - 1), inside, self.n_bins)
 
     def distances(
         self, frame: Frame, cam: int, centres: np.ndarray, radii: np.ndarray, target: np.ndarray
     ) -> tuple[np.ndarray, np.ndarray] | None:
         """Bhattacharyya distances ``(N,)`` to ``target`` and validity ``(N,)`` (None: no image)."""
-        samples = self._samples(frame, cam, centres, radii)
-        if samples is None:
+        bins = frame_bins_lazy(frame, cam, self.binning)
+        if bins is None:
             return None
-        coefficient = sampled_bhattacharyya(samples[0], samples[1], target)
-        return np.sqrt(np.maximum(0.0, 1.0 - coefficient)), samples[1].any(axis=1)
+        region_centres, half = torso_regions(centres, radii)
+        coefficient, n_inside = grid_bhattacharyya(bins, region_centres, half, self.samples_per_side, target)
+        return np.sqrt(np.maximum(0.0, 1.0 - coefficient)), n_inside > 0
 
     def _capture(self, frame: Frame, cam: int, centre: np.ndarray, radius: float) -> np.ndarray | None:
         if not (np.all(np.isfinite(centre)) and np.isfinite(radius) and radius > 0):

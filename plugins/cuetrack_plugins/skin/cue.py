@@ -20,8 +20,9 @@ import numpy as np
 
 from cuetrack.errors import ConfigError
 from cuetrack.interfaces import Frame, ParticleViews, TargetInfo
-from cuetrack.vision.colour import frame_hsv
-from cuetrack.vision.cue_utils import sample_pixels, sum_over_cameras, unit_disk_pattern
+from cuetrack.vision.colour import LazyImage, frame_hsv_lazy
+from cuetrack.vision.cue_utils import sum_over_cameras, unit_disk_pattern
+from cuetrack.vision.kernels import disk_table_mean
 from cuetrack.vision.skin_model import SkinModel
 from cuetrack_plugins.skin.params import SkinCueParams
 
@@ -62,17 +63,21 @@ class SkinColourCue:
         self.weight = float(weight)
         self.disk_scale = float(disk_scale)
         self.pattern = unit_disk_pattern(disk_samples if mode == "disk" else 1)
+        # q_skin of every raw (H, S) byte pair, indexed by (H << 8) | S (the model's public lookup).
+        keys = np.arange(65536)
+        self.table = np.ascontiguousarray(model.probability_of_hsv(keys >> 8, keys & 255), dtype=np.float32)
         self.unseen_log_lik = self.weight * math.log(self.floor)
 
     def start(self, frame: Frame, views: ParticleViews, target: TargetInfo) -> None:
         """Nothing to capture: the skin model is fixed."""
 
-    def probabilities(self, hsv: np.ndarray, centres: np.ndarray, radii: np.ndarray) -> np.ndarray:
+    def probabilities(self, hsv: LazyImage | np.ndarray, centres: np.ndarray, radii: np.ndarray) -> np.ndarray:
         """Mean skin probability of each particle's sampled points in one image.
 
         Parameters
         ----------
-        hsv : (H, W, 3) uint8 HSV image
+        hsv : LazyImage (:func:`~cuetrack.vision.colour.frame_hsv_lazy`) or (H, W, 3) uint8 HSV
+            Only the rectangle the samples cover is converted.
         centres : (N, 2) float64 projected head centres
         radii : (N,) float64 projected head radii (pixels)
 
@@ -80,12 +85,10 @@ class SkinColourCue:
         -------
         (N,) float64; 0 where no sample falls inside the image.
         """
-        flat, inside = sample_pixels(centres, radii * self.disk_scale, self.pattern, hsv.shape[:2])
-        pixels = hsv.reshape(-1, 3)[flat]  # (N, K, 3)
-        prob = self.model.probability_of_hsv(pixels[..., 0], pixels[..., 1])
-        n_inside = inside.sum(axis=1)
-        total = np.where(inside, prob, 0.0).sum(axis=1)
-        return total / np.maximum(n_inside, 1)
+        if not isinstance(hsv, LazyImage):
+            image = np.ascontiguousarray(hsv, dtype=np.uint8)
+            hsv = LazyImage(image.shape[:2], 3, np.uint8, lambda y0, y1, x0, x1: image[y0:y1, x0:x1])
+        return disk_table_mean(hsv, centres, radii * self.disk_scale, self.pattern, self.table)
 
     def per_camera_log_likelihood(self, views: ParticleViews, frame: Frame) -> tuple[np.ndarray, np.ndarray]:
         """``(C, N)`` log-likelihoods and the ``(C, N)`` mask of where they apply."""
@@ -93,7 +96,7 @@ class SkinColourCue:
         values = np.full((n_cams, n), self.unseen_log_lik)
         observed = views.visible.copy()
         for cam in range(n_cams):  # cameras only; particles are vectorised
-            hsv = frame_hsv(frame, cam) if cam < frame.n_cameras else None
+            hsv = frame_hsv_lazy(frame, cam)
             if hsv is None:
                 observed[cam] = False
                 continue

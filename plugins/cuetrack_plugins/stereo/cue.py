@@ -28,6 +28,7 @@ from cuetrack.errors import ConfigError
 from cuetrack.geometry.rig import Rig
 from cuetrack.interfaces import Frame, ParticleViews, TargetInfo
 from cuetrack.state import POSITION, RADIUS
+from cuetrack.vision import kernels
 from cuetrack_plugins.stereo.params import StereoCueParams
 
 
@@ -72,12 +73,15 @@ class StereoConsistencyCue:
     def start(self, frame: Frame, views: ParticleViews, target: TargetInfo) -> None:
         """Nothing to capture: the cue compares cameras with each other, frame by frame."""
 
-    def sample_pixels(self, views: ParticleViews, cam: int) -> np.ndarray:
-        """Pixel positions of every particle's patch samples in camera ``cam``: ``(N, S, 2)``.
+    def patch_geometry(self, views: ParticleViews, cam: int) -> tuple[np.ndarray, np.ndarray]:
+        """Every particle's patch frame in camera ``cam``: centres ``(N, 2)`` and axes ``(N, 2, 2)``.
 
         The patches are small (a head), so the projection is linearised at each particle's
         projected centre: two extra projections of N points per camera instead of N x S
-        (lens distortion hardly changes across a head).
+        (lens distortion hardly changes across a head). ``axes[:, 0]`` and ``axes[:, 1]`` are
+        the pixel vectors of one head radius along the patch's right and down directions; a
+        sample at offset ``(ox, oy)`` (head radii) lies at ``centre + ox * axes[:, 0] + oy * axes[:, 1]``.
+        Both float32.
         """
         states = views.states
         right, down = self._frame_axes
@@ -89,38 +93,38 @@ class StereoConsistencyCue:
         uv_rd, _ = camera.project(self.rig.to_camera(both, cam))
         n = pos.shape[0]
         axes = np.stack([uv_rd[:n] - uv0, uv_rd[n:] - uv0], axis=1).astype(np.float32)  # (N, 2, 2)
-        # (N, S, 2) = centre + offsets (S, 2) @ per-particle axes (2, 2): pixels per head radius
-        return uv0[:, None, :].astype(np.float32) + np.matmul(self.offsets[None, :, :], axes)
+        return np.ascontiguousarray(uv0, dtype=np.float32), axes
 
-    def _sample(self, frame: Frame, cam: int, uv: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
-        """Blurred grey values ``(N, S) float32`` at pixels ``uv`` ``(N, S, 2)`` and their validity.
+    def sample_pixels(self, views: ParticleViews, cam: int) -> np.ndarray:
+        """Pixel positions of every particle's patch samples in camera ``cam``: ``(N, S, 2) float32``."""
+        u, v = kernels.patch_coordinates(*self.patch_geometry(views, cam), self.offsets)
+        return np.stack([u, v], axis=2)
+
+    def _sample(self, frame: Frame, cam: int, uv0: np.ndarray, axes: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
+        """Blurred grey values ``(N, S) float32`` of the patch samples and their validity.
 
         Only the part of the image that the samples cover is converted and blurred (the particle
-        cloud is a small part of the image), so the cost does not grow with the image size.
+        cloud is a small part of the image), so the cost does not grow with the image size. The
+        crop has a margin of the blur's radius, so the values are those of the blurred full image.
         """
         image = frame.images[cam]
         if image is None:
             return None
         h, w = image.shape[:2]
-        u, v = uv[..., 0], uv[..., 1]
-        with np.errstate(invalid="ignore"):
-            inside = (u >= 0) & (u <= w - 1) & (v >= 0) & (v <= h - 1)  # False for NaN
-        n, s = uv.shape[:2]
-        if not inside.any():
-            return np.zeros((n, s), np.float32), inside
-        ui = (np.where(inside, u, 0) + 0.5).astype(np.intp)
-        vi = (np.where(inside, v, 0) + 0.5).astype(np.intp)
+        box = kernels.patch_box(uv0, axes, self.offsets, w, h)
+        if box is None:
+            n, s = uv0.shape[0], self.offsets.shape[0]
+            return np.zeros((n, s), np.float32), np.zeros((n, s), bool)
         sigma = self.params.blur_sigma_px
         pad = int(np.ceil(3 * sigma)) + 1
-        x0, x1 = max(int(ui[inside].min()) - pad, 0), min(int(ui[inside].max()) + pad + 1, w)
-        y0, y1 = max(int(vi[inside].min()) - pad, 0), min(int(vi[inside].max()) + pad + 1, h)
+        y0, y1 = max(box[0] - pad, 0), min(box[1] + pad, h)
+        x0, x1 = max(box[2] - pad, 0), min(box[3] + pad, w)
         crop = image[y0:y1, x0:x1]
         grey = cv2.cvtColor(crop, cv2.COLOR_BGR2GRAY) if crop.ndim == 3 else crop
         if sigma > 0:
             grey = cv2.GaussianBlur(grey, (0, 0), sigma)
-        flat = grey.astype(np.float32).ravel()
-        index = np.clip(vi - y0, 0, y1 - y0 - 1) * (x1 - x0) + np.clip(ui - x0, 0, x1 - x0 - 1)
-        return flat[index], inside
+        grey = np.ascontiguousarray(grey, dtype=np.float32)
+        return kernels.patch_samples(uv0, axes, self.offsets, w, h, grey, (y0, x0))
 
     def log_likelihood(self, views: ParticleViews, frame: Frame) -> np.ndarray:
         n = views.n_particles
@@ -128,7 +132,7 @@ class StereoConsistencyCue:
         samples: list[np.ndarray | None] = []
         valid: list[np.ndarray | None] = []
         for c in range(self.rig.n_cameras):
-            got = self._sample(frame, c, self.sample_pixels(views, c))
+            got = self._sample(frame, c, *self.patch_geometry(views, c)) if c < frame.n_cameras else None
             samples.append(None if got is None else got[0])
             valid.append(None if got is None else got[1])
 
@@ -141,7 +145,7 @@ class StereoConsistencyCue:
                 continue
             both = valid[a] & valid[b]  # (N, S)
             scores = [
-                _masked_ncc(sa[:, sl], sb[:, sl], both[:, sl], p.min_valid) for sl in self.patch_slices
+                kernels.masked_ncc(sa, sb, both, sl.start, sl.stop, p.min_valid) for sl in self.patch_slices
             ]
             stacked = np.stack(scores)  # (patches, N), NaN where not comparable
             counted = np.isfinite(stacked)
@@ -153,25 +157,6 @@ class StereoConsistencyCue:
         if p.radius_std > 0:
             total += -0.5 * ((states[:, RADIUS] - p.radius_mean) / p.radius_std) ** 2
         return total
-
-
-def _masked_ncc(a: np.ndarray, b: np.ndarray, mask: np.ndarray, min_valid: float) -> np.ndarray:
-    """NCC of grey samples ``a``, ``b`` ``(N, S)`` over the samples where ``mask`` ``(N, S)``.
-
-    Returns ``(N,) float64``; NaN where fewer than ``min_valid`` of the samples are valid. Flat
-    patches (no texture in either view) get an NCC near 0: they say nothing about depth.
-    """
-    m = mask.astype(np.float32)
-    count = m.sum(axis=1)  # (N,)
-    denom = np.maximum(count, 1.0)
-    da = (a - ((a * m).sum(axis=1) / denom)[:, None]) * m
-    db = (b - ((b * m).sum(axis=1) / denom)[:, None]) * m
-    cov = np.einsum("ns,ns->n", da, db)
-    var = np.sqrt(np.einsum("ns,ns->n", da, da) * np.einsum("ns,ns->n", db, db))
-    # A floor on the variance: sensor noise alone (a few grey levels) must not look like a match.
-    floor = np.maximum(count * 4.0**2, 1e-6)
-    ncc = (cov / np.maximum(var, floor)).astype(np.float64)
-    return np.where(count >= min_valid * mask.shape[1], ncc, np.nan)
 
 
 def build_stereo_cue(params: StereoCueParams, context) -> StereoConsistencyCue:
