@@ -249,15 +249,25 @@ def first_comment(group: str, name: str) -> str:
 
 
 def generate() -> str:
-    from hydra import compose, initialize_config_module
-    from hydra.core.global_hydra import GlobalHydra
 
     from cuetrack.config.store import store_schemas
     from cuetrack.plugin_host.host import PluginHost
 
     host = PluginHost(allow=own_entry_points())
-    store_schemas(host.registry)
-    registry = host.registry
+    try:
+        store_schemas(host.registry)
+        return _generate(host.registry)
+    finally:
+        # Hydra's ConfigStore is global: give it back the schemas of every installed plugin.
+        from cuetrack.plugin_host.host import default_host
+
+        store_schemas(default_host().registry)
+
+
+def _generate(registry: Any) -> str:
+    from hydra import compose, initialize_config_module
+    from hydra.core.global_hydra import GlobalHydra
+
     out: list[str] = [
         "# Configuration reference",
         "",

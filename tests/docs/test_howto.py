@@ -1,5 +1,7 @@
 """Every how-to page works when followed literally: its runnable blocks run in a fresh clone.
 
+The examples of the command and hook references run the same way.
+
 See tests/docs/conftest.py for the conventions (``bash`` and ``console`` blocks, markers).
 """
 
@@ -9,6 +11,8 @@ import pytest
 from docs_helpers import DOCS, parse_blocks
 
 HOWTOS = sorted((DOCS / "how-to").glob("*.md"))
+#: Reference pages whose examples are runnable too.
+REFERENCE = [DOCS / "reference" / "commands.md", DOCS / "reference" / "hooks.md"]
 
 
 def test_every_howto_of_the_index_exists():
@@ -17,7 +21,7 @@ def test_every_howto_of_the_index_exists():
         assert f"how-to/{page.name}" in index, f"docs/index.md does not link {page.name}"
 
 
-@pytest.mark.parametrize("page", HOWTOS, ids=[p.stem for p in HOWTOS])
+@pytest.mark.parametrize("page", HOWTOS + REFERENCE, ids=[p.stem for p in HOWTOS + REFERENCE])
 def test_howto_runs_as_written(page, workspace):
     runnable = [b for b in parse_blocks(page) if b.info in ("bash", "console")]
     assert runnable, f"{page.name} has no runnable block"

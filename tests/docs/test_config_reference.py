@@ -1,0 +1,38 @@
+"""The configuration reference is generated from the schemas and conf/: the checked-in page matches.
+
+Regenerate with ``python docs/gen_reference.py``.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+
+from docs_helpers import DOCS
+
+
+def load_generator():
+    spec = importlib.util.spec_from_file_location("gen_reference", DOCS / "gen_reference.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_checked_in_config_reference_is_the_generated_one():
+    generator = load_generator()
+    expected = generator.generate()
+    actual = (DOCS / "reference" / "config.md").read_text(encoding="utf-8")
+    assert actual == expected, "docs/reference/config.md is out of date: run python docs/gen_reference.py"
+
+
+def test_the_page_names_every_key_of_the_particle_filter_and_its_components():
+    from dataclasses import fields
+
+    from cuetrack.filtering.motion import ConstantVelocityParams
+    from cuetrack.filtering.particle_filter import ParticleFilterParams
+
+    text = (DOCS / "reference" / "config.md").read_text(encoding="utf-8")
+    for f in fields(ParticleFilterParams):
+        if f.name != "_name" and not f.name.endswith("_params"):
+            assert f"| `{f.name}` |" in text, f.name
+    for f in fields(ConstantVelocityParams):
+        assert f"| `motion_params.constant_velocity.{f.name}` |" in text, f.name
