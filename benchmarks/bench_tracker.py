@@ -1,15 +1,30 @@
-"""Speed of the particle filter's tracking step, on one core, image decoding excluded.
+"""Speed and memory of the particle filter's tracking step on one core; one command runs it all.
 
-    python benchmarks/bench_tracker.py                         # 400 particles, 640x480
-    python benchmarks/bench_tracker.py --particles 100,400,1600,6400 --sizes 320x240,640x480,1280x720
-    python benchmarks/bench_tracker.py --json out.json
+    python benchmarks/bench_tracker.py --quick              # < 1 min: 320x240 and 640x480
+    python benchmarks/bench_tracker.py                      # 100..6400 particles x 320x240..1280x720
+    python benchmarks/bench_tracker.py --json out.json      # also write every row as JSON
+    python benchmarks/bench_tracker.py --kernels both       # compiled (numba) and numpy kernels
 
-Frames of the simulator's ``walk`` scene are rendered first (not timed); the tracker starts on the
-first frame (detection, not timed) and then steps through the rest. Times are CPU seconds of this
-process with OpenCV and BLAS on one thread, so a busy machine inflates them less than wall time.
-The table gives frames per second of the whole step and the share of each stage: motion, every cue
-(its own colour conversions included, since caches are filled by the first cue that asks), and the
-rest of the step (projection, weights, estimate, resampling, bookkeeping).
+Frames of the simulator's ``walk`` scene are rendered first (not timed). The tracker starts on
+the first frame and then steps through the rest; every step gets a fresh frame (empty cache),
+as from a source. Times are CPU seconds of this process (``time.process_time``) with OpenCV,
+BLAS and numba on one thread, so a busy machine inflates them less than wall time; each row is
+the median over ``--repeats`` passes.
+
+Tables printed:
+
+1. The tracking step: frames per second and milliseconds per stage, exclusive (a stage's time
+   excludes the stages it calls): ``colour`` (HSV conversion and binning of the image region the
+   particles cover, shared by the cues), ``skin``, ``body``, ``stereo`` (the cue's own grey crop,
+   blur and sampling included), ``project`` (particles into every camera), ``motion``,
+   ``resample``, and ``bookkeeping`` (the rest of the step: weights, estimate, evidence).
+2. The per-particle reference cues (``benchmarks/reference_cues.py``: calcHist/compareHist in a
+   Python loop) against the production skin + body cues on the same particles and frames, and
+   the whole step with the reference cues in place of the production ones.
+3. The detection phase (skin regions + Viola-Jones face detection in both images) per size.
+4. Memory over a long run of frames generated on the fly (the rendered frames cycled with fresh
+   timestamps): resident set size sampled along the run, and tracemalloc's peak over a window
+   early and late in the run.
 """
 
 from __future__ import annotations
@@ -18,86 +33,310 @@ import argparse
 import json
 import os
 
-for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUMBA_NUM_THREADS"):
     os.environ.setdefault(_var, "1")
 
+import importlib.util  # noqa: E402
+import statistics  # noqa: E402
+import sys  # noqa: E402
 import time  # noqa: E402
+import tracemalloc  # noqa: E402
+from pathlib import Path  # noqa: E402
 
 import cv2  # noqa: E402
+import numpy as np  # noqa: E402
 
 from cuetrack.cli.common import prepare_plugins  # noqa: E402
 from cuetrack.config.build import BuildContext  # noqa: E402
+from cuetrack.filtering import particle_filter as pf_module  # noqa: E402
 from cuetrack.interfaces import Frame  # noqa: E402
 from cuetrack.sim import SimulatedSource  # noqa: E402
+from cuetrack.vision import kernels  # noqa: E402
+from cuetrack.vision.colour import LazyImage  # noqa: E402
+
+STAGES = ("colour", "skin", "body", "stereo", "project", "motion", "resample", "bookkeeping")
+
+
+def load_reference():
+    path = Path(__file__).resolve().parent / "reference_cues.py"
+    spec = importlib.util.spec_from_file_location("reference_cues", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
 
 
 class StageClock:
-    """CPU seconds per named stage, accumulated over calls."""
+    """Exclusive CPU seconds per named stage: a stage called inside another is charged to itself."""
 
     def __init__(self) -> None:
         self.seconds: dict[str, float] = {}
+        self._stack: list[list] = []  # [name, start, seconds of nested stages]
 
     def wrap(self, name: str, fn):
         def timed(*args, **kwargs):
-            t0 = time.process_time()
+            self._stack.append([name, time.process_time(), 0.0])
             try:
                 return fn(*args, **kwargs)
             finally:
-                self.seconds[name] = self.seconds.get(name, 0.0) + time.process_time() - t0
+                stage, start, nested = self._stack.pop()
+                spent = time.process_time() - start
+                self.seconds[stage] = self.seconds.get(stage, 0.0) + spent - nested
+                if self._stack:
+                    self._stack[-1][2] += spent
 
         return timed
 
+    def reset(self) -> None:
+        self.seconds = {}
 
-def bench(n_particles: int, width: int, height: int, n_frames: int, seed: int = 0) -> dict[str, float]:
-    host = prepare_plugins()
-    source = SimulatedSource("walk", seed=seed, width=width, height=height, n_frames=n_frames + 1)
-    frames = list(source)  # rendered up front: the benchmark times tracking only
+
+def render(width: int, height: int, n_frames: int, seed: int = 0) -> tuple[SimulatedSource, list[Frame]]:
+    source = SimulatedSource("walk", seed=seed, width=width, height=height, n_frames=n_frames)
+    return source, list(source)
+
+
+def build_tracker(host, source, n_particles: int, seed: int = 0):
     context = BuildContext(registry=host.registry, rig=source.rig, seed=seed)
-    tracker = context.build("tracker", "particle_filter", {"n_particles": n_particles}, path="tracker")
-    first = frames[0]
-    tracker.step(first)
-    if tracker.states is None:
-        raise SystemExit("the tracker did not start on the first frame")
-    clock = StageClock()
-    tracker.motion.propagate = clock.wrap("motion", tracker.motion.propagate)
+    return context.build("tracker", "particle_filter", {"n_particles": n_particles}, path="tracker")
+
+
+def fresh(frame: Frame, index: int | None = None, timestamp: float | None = None) -> Frame:
+    """The frame with an empty cache (as a source delivers it)."""
+    return Frame(frame.index if index is None else index, frame.timestamp if timestamp is None else timestamp, frame.images)
+
+
+class TruthInitialiser:
+    """Starts the cloud at the simulator's true head (3 cm spread), face boxes from its projection.
+
+    Viola-Jones does not find the small faces of the 320 x 240 scene; the step benchmark times
+    tracking, so it starts every size the same way (the detection phase is timed on its own).
+    """
+
+    def __init__(self, source: SimulatedSource) -> None:
+        self.source = source
+
+    def initialise(self, frame: Frame, n_particles: int, rng: np.random.Generator):
+        from cuetrack.interfaces import Initialisation, TargetInfo
+        from cuetrack.state import make_states
+
+        truth = self.source.truth_at(frame.index % len(self.source))
+        if truth is None:
+            return None
+        head, radius = np.asarray(truth[:3], dtype=np.float64), float(truth[3])
+        states = make_states(head + rng.normal(0.0, 0.03, (n_particles, 3)), radius=radius)
+        centres, radii, _ = self.source.rig.project(head[None, :], np.array([radius]))
+        boxes = [np.array([centres[c, 0, 0] - radii[c, 0], centres[c, 0, 1] - radii[c, 0], 2 * radii[c, 0], 2 * radii[c, 0]]).round().astype(int) for c in range(self.source.rig.n_cameras)]
+        return Initialisation(states, np.zeros(n_particles), TargetInfo(head, radius, boxes))
+
+
+def started_tracker(host, source, frames, n_particles):
+    """A tracker started on the first frame (:class:`TruthInitialiser`); the rest of the frames."""
+    tracker = build_tracker(host, source, n_particles)
+    tracker.initialiser = TruthInitialiser(source)
+    for k, frame in enumerate(frames):
+        tracker.step(fresh(frame))
+        if tracker.states is not None:
+            return tracker, frames[k + 1 :]
+    raise SystemExit("the tracker did not start on the rendered frames")
+
+
+def instrument(tracker, clock: StageClock):
+    """Wrap the tracker's stages with the clock; returns a function that undoes it."""
+    undo = []
+    motion = tracker.motion
+    original_propagate = motion.propagate
+    motion.propagate = clock.wrap("motion", original_propagate)
+    undo.append(lambda: setattr(motion, "propagate", original_propagate))
     for cue in tracker.cues:
-        cue.log_likelihood = clock.wrap(f"cue:{cue.name}", cue.log_likelihood)
-    total = 0.0
-    for f in frames[1:]:
-        fresh = Frame(f.index, f.timestamp, f.images)  # empty per-frame cache, as from a source
+        original = cue.log_likelihood
+        cue.log_likelihood = clock.wrap(cue.name, original)
+        undo.append(lambda cue=cue, original=original: setattr(cue, "log_likelihood", original))
+    original_resampler = tracker.resampler
+    tracker.resampler = clock.wrap("resample", original_resampler)
+    undo.append(lambda: setattr(tracker, "resampler", original_resampler))
+    original_project = pf_module.project_particles
+    pf_module.project_particles = clock.wrap("project", original_project)
+    undo.append(lambda: setattr(pf_module, "project_particles", original_project))
+    original_fill = LazyImage._fill
+    LazyImage._fill = clock.wrap("colour", original_fill)
+    undo.append(lambda: setattr(LazyImage, "_fill", original_fill))
+
+    def restore() -> None:
+        for fn in reversed(undo):
+            fn()
+
+    return restore
+
+
+def bench_step(host, source, frames, n_particles: int, repeats: int) -> dict:
+    """Frames per second and per-stage milliseconds of the tracking step (median over repeats)."""
+    passes = []
+    for _ in range(repeats):
+        tracker, rest = started_tracker(host, source, frames, n_particles)
+        clock = StageClock()
+        restore = instrument(tracker, clock)
+        total = 0.0
+        try:
+            for frame in rest:
+                f = fresh(frame)
+                t0 = time.process_time()
+                tracker.step(f)
+                total += time.process_time() - t0
+        finally:
+            restore()
+        steps = len(rest)
+        row = {"ms_step": 1000 * total / steps}
+        for stage in STAGES[:-1]:
+            row[f"ms_{stage}"] = 1000 * clock.seconds.get(stage, 0.0) / steps
+        row["ms_bookkeeping"] = row["ms_step"] - sum(row[f"ms_{s}"] for s in STAGES[:-1])
+        passes.append(row)
+    out = {k: statistics.median(p[k] for p in passes) for k in passes[0]}
+    out["fps"] = 1000.0 / out["ms_step"]
+    return out
+
+
+def bench_reference(host, source, frames, n_particles: int, n_frames: int) -> dict:
+    """Per-particle reference skin + body cues against the production ones, same particles and frames."""
+    reference = load_reference()
+    tracker, rest = started_tracker(host, source, frames, n_particles)
+    cues = {cue.name: cue for cue in tracker.cues}
+    prod, ref, max_diff = [], [], 0.0
+    for frame in rest[:n_frames]:
+        tracker.step(fresh(frame))  # move the cloud on as tracking does
+        if tracker.states is None:
+            break
+        views = pf_module.project_particles(tracker.rig, tracker.states, frame)
+        f = fresh(frame)
         t0 = time.process_time()
-        tracker.step(fresh)
-        total += time.process_time() - t0
-    steps = len(frames) - 1
-    row = {"particles": n_particles, "size": f"{width}x{height}", "fps": steps / total}
-    row["ms_per_step"] = 1000 * total / steps
-    for name, secs in sorted(clock.seconds.items()):
-        row[f"ms_{name}"] = 1000 * secs / steps
-    row["ms_rest"] = row["ms_per_step"] - sum(v for k, v in row.items() if k.startswith("ms_") and k != "ms_per_step")
-    return row
+        got = cues["skin"].log_likelihood(views, f) + cues["body"].log_likelihood(views, f)
+        prod.append(time.process_time() - t0)
+        t0 = time.process_time()
+        f = fresh(frame)
+        expected = reference.skin_log_likelihood(cues["skin"], views, f) + reference.body_log_likelihood(cues["body"], views, f)
+        ref.append(time.process_time() - t0)
+        max_diff = max(max_diff, float(np.max(np.abs(got - expected))))
+    return {"ms_prod_skin_body": 1000 * statistics.median(prod), "ms_ref_skin_body": 1000 * statistics.median(ref), "max_abs_diff": max_diff}
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--particles", default="400")
-    parser.add_argument("--sizes", default="640x480")
-    parser.add_argument("--frames", type=int, default=40)
-    parser.add_argument("--json", default=None)
-    args = parser.parse_args()
-    cv2.setNumThreads(1)
-    rows = []
-    for size in args.sizes.split(","):
-        w, h = (int(v) for v in size.split("x"))
-        for n in (int(v) for v in args.particles.split(",")):
-            rows.append(bench(n, w, h, args.frames))
-    stages = sorted({k for r in rows for k in r if k.startswith("ms_") and k not in ("ms_per_step",)})
-    header = ["particles", "size", "fps", "ms_per_step", *stages]
-    print(" | ".join(f"{h:>12}" for h in header))
+def bench_detection(host, source, frames, repeats: int) -> dict:
+    """CPU milliseconds of the initialiser (skin regions + Viola-Jones in every camera) on a frame."""
+    tracker = build_tracker(host, source, 400)
+    rng = np.random.default_rng(0)
+    times, found = [], 0
+    for frame in frames[:repeats]:
+        f = fresh(frame)
+        t0 = time.process_time()
+        init = tracker.initialiser.initialise(f, 400, rng)
+        times.append(time.process_time() - t0)
+        found += init is not None
+    return {"ms_detect": 1000 * statistics.median(times), "found": f"{found}/{len(times)}"}
+
+
+def rss_mb() -> float:
+    with open("/proc/self/statm") as fh:
+        return int(fh.read().split()[1]) * os.sysconf("SC_PAGE_SIZE") / 2**20
+
+
+def bench_memory(host, source, frames, n_particles: int, n_steps: int, window: int = 200) -> dict:
+    """RSS along ``n_steps`` frames cycled from ``frames``, and tracemalloc peaks early and late."""
+    tracker = build_tracker(host, source, n_particles)
+    tracker.initialiser = TruthInitialiser(source)
+    dt = float(np.median(np.diff([f.timestamp for f in frames]))) if len(frames) > 1 else 1 / 15
+    samples, peaks = [], {}
+    t0 = time.process_time()
+    for k in range(n_steps):
+        src = frames[k % len(frames)]
+        tracker.step(Frame(k, k * dt, src.images))
+        if k in (n_steps // 10, n_steps - window - 1):
+            tracemalloc.start()
+        if k in (n_steps // 10 + window, n_steps - 1):
+            peaks["early" if k < n_steps // 2 else "late"] = tracemalloc.get_traced_memory()[1] / 2**20
+            tracemalloc.stop()
+        if k % max(n_steps // 20, 1) == 0 or k == n_steps - 1:
+            samples.append(rss_mb())
+    half = len(samples) // 2
+    return {
+        "steps": n_steps,
+        "cpu_s": time.process_time() - t0,
+        "rss_mb_first_half_max": max(samples[1:half] or samples[:1]),
+        "rss_mb_second_half_max": max(samples[half:]),
+        "tracemalloc_peak_mb_early": peaks.get("early", float("nan")),
+        "tracemalloc_peak_mb_late": peaks.get("late", float("nan")),
+    }
+
+
+def print_table(title: str, rows: list[dict], columns: list[str]) -> None:
+    print(f"\n{title}")
+    print(" | ".join(f"{c:>11}" for c in columns))
     for r in rows:
-        print(" | ".join(f"{r.get(h, float('nan')):>12.2f}" if isinstance(r.get(h), float) else f"{r.get(h)!s:>12}" for h in header))
+        cells = []
+        for c in columns:
+            v = r.get(c, "")
+            cells.append(f"{v:>11.2f}" if isinstance(v, float) else f"{v!s:>11}")
+        print(" | ".join(cells))
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--quick", action="store_true", help="small run (< 1 min): 320x240 and 640x480, fewer frames")
+    parser.add_argument("--particles", default=None, help="comma list (default 100,400,1600,6400)")
+    parser.add_argument("--sizes", default=None, help="comma list WxH (default 320x240,640x480,1280x720)")
+    parser.add_argument("--frames", type=int, default=None, help="rendered frames per size (default 40, quick 16)")
+    parser.add_argument("--repeats", type=int, default=None, help="passes per row, median reported (default 3, quick 1)")
+    parser.add_argument("--kernels", choices=("auto", "numpy", "both"), default="auto", help="compiled loops (numba when installed), numpy twins, or both")
+    parser.add_argument("--memory-steps", type=int, default=None, help="frames of the long run (default 10000, quick 1500)")
+    parser.add_argument("--json", default=None, help="write all rows to this JSON file")
+    args = parser.parse_args(argv)
+    quick = args.quick
+    particles = [int(v) for v in (args.particles or ("100,400,1600" if quick else "100,400,1600,6400")).split(",")]
+    sizes = [tuple(int(v) for v in s.split("x")) for s in (args.sizes or ("320x240,640x480" if quick else "320x240,640x480,1280x720")).split(",")]
+    n_frames = args.frames or (16 if quick else 40)
+    repeats = args.repeats or (1 if quick else 3)
+    memory_steps = args.memory_steps or (1500 if quick else 10000)
+    paths = {"auto": [kernels.HAVE_NUMBA], "numpy": [False], "both": [True, False] if kernels.HAVE_NUMBA else [False]}[args.kernels]
+    cv2.setNumThreads(1)
+    host = prepare_plugins()
+    print(f"cuetrack tracking step, {os.cpu_count()} CPUs, one thread; numba {'available' if kernels.HAVE_NUMBA else 'not installed'}; "
+          f"load average {os.getloadavg()[0]:.2f}", flush=True)
+
+    step_rows, ref_rows, detect_rows = [], [], []
+    rendered = {}
+    for width, height in sizes:
+        rendered[(width, height)] = render(width, height, n_frames)
+    for compiled in paths:
+        kernels.ENABLED = compiled
+        label = "numba" if compiled else "numpy"
+        for (width, height), (source, frames) in rendered.items():
+            for n in particles:
+                row = {"kernels": label, "size": f"{width}x{height}", "particles": n}
+                row.update(bench_step(host, source, frames, n, repeats))
+                step_rows.append(row)
+                print(f"  {label} {width}x{height} {n:5d} particles: {row['fps']:.1f} fps", file=sys.stderr, flush=True)
+        source, frames = rendered[(640, 480)] if (640, 480) in rendered else next(iter(rendered.values()))
+        ref = bench_reference(host, source, frames, 400, 2 if quick else 4)
+        step = next(r for r in step_rows if r["kernels"] == label and r["particles"] == 400 and r["size"] == f"{source.rig.cameras[0].width}x{source.rig.cameras[0].height}") if 400 in particles else None
+        ref_row = {"kernels": label, "size": f"{source.rig.cameras[0].width}x{source.rig.cameras[0].height}", "particles": 400, **ref}
+        ref_row["ratio_skin_body"] = ref["ms_ref_skin_body"] / ref["ms_prod_skin_body"]
+        if step is not None:
+            ref_step = step["ms_step"] - step["ms_skin"] - step["ms_body"] - step["ms_colour"] + ref["ms_ref_skin_body"]
+            ref_row["ms_step_ref"] = ref_step
+            ref_row["ratio_step"] = ref_step / step["ms_step"]
+        ref_rows.append(ref_row)
+    kernels.ENABLED = kernels.HAVE_NUMBA
+    for (width, height), (source, frames) in rendered.items():
+        detect_rows.append({"size": f"{width}x{height}", **bench_detection(host, source, frames, 3 if quick else 5)})
+    source, frames = rendered[sizes[0]]
+    memory = {"size": f"{sizes[0][0]}x{sizes[0][1]}", "particles": 400, **bench_memory(host, source, frames, 400, memory_steps)}
+
+    print_table("Tracking step (CPU ms per frame, exclusive per stage; two cameras)", step_rows,
+                ["kernels", "size", "particles", "fps", "ms_step", *[f"ms_{s}" for s in STAGES]])
+    print_table("Per-particle reference (calcHist/compareHist loop) vs production skin+body, same particles", ref_rows,
+                ["kernels", "size", "particles", "ms_ref_skin_body", "ms_prod_skin_body", "ratio_skin_body", "ms_step_ref", "ratio_step", "max_abs_diff"])
+    print_table("Detection phase (skin regions + Viola-Jones, both cameras)", detect_rows, ["size", "ms_detect", "found"])
+    print_table("Memory over a long run (frames generated on the fly)", [memory], list(memory))
     if args.json:
         with open(args.json, "w") as fh:
-            json.dump(rows, fh, indent=1)
+            json.dump({"step": step_rows, "reference": ref_rows, "detection": detect_rows, "memory": memory}, fh, indent=1)
 
 
 if __name__ == "__main__":

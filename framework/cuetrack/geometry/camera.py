@@ -98,19 +98,30 @@ class Camera:
         points_cam = np.asarray(points_cam, dtype=np.float64).reshape(-1, 3)
         in_front = points_cam[:, 2] > MIN_DEPTH
         ok = in_front & np.isfinite(points_cam).all(axis=1)
-        if np.isfinite(self.max_radius) and np.any(ok):
-            xy = points_cam[ok, :2] / points_cam[ok, 2:3]
-            ok[ok] = np.hypot(xy[:, 0], xy[:, 1]) <= self.max_radius
+        every = bool(ok.all())  # the usual case: no copies, no scatter
+        if np.isfinite(self.max_radius) and (every or np.any(ok)):
+            pts = points_cam if every else points_cam[ok]
+            xy = pts[:, :2] / pts[:, 2:3]
+            within = np.hypot(xy[:, 0], xy[:, 1]) <= self.max_radius
+            if every:
+                ok = within
+                every = bool(within.all())
+            else:
+                ok[ok] = within
+        if every:
+            return self._project_in_front(points_cam), in_front
         uv = np.full((points_cam.shape[0], 2), np.nan)
         if np.any(ok):
-            pts = points_cam if ok.all() else points_cam[ok]
-            if self.D.size > 12 and np.any(self.D[12:14]):  # a tilted sensor: OpenCV's own code
-                zero = np.zeros(3)
-                projected, _ = cv2.projectPoints(np.ascontiguousarray(pts), zero, zero, self.K, self.D)
-                uv[ok] = projected.reshape(-1, 2)
-            else:
-                uv[ok] = self._distort(pts)
+            uv[ok] = self._project_in_front(points_cam[ok])
         return uv, in_front
+
+    def _project_in_front(self, pts: np.ndarray) -> np.ndarray:
+        """Pixels ``(M, 2)`` of points ``(M, 3)`` in front of the camera, inside the lens model's range."""
+        if self.D.size > 12 and np.any(self.D[12:14]):  # a tilted sensor: OpenCV's own code
+            zero = np.zeros(3)
+            projected, _ = cv2.projectPoints(np.ascontiguousarray(pts), zero, zero, self.K, self.D)
+            return projected.reshape(-1, 2)
+        return self._distort(pts)
 
     def _distort(self, pts: np.ndarray) -> np.ndarray:
         """``cv2.projectPoints`` with zero pose, in numpy: the same operations in the same order.

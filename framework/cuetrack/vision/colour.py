@@ -152,6 +152,9 @@ def hsv_to_bins(hsv: np.ndarray, binning: HsvBinning, dtype: type = np.int32) ->
     if binning.n_keys > 65536:  # keys would not fit uint16: fine binnings take the plain numpy path
         return binning.bins_of(hsv[..., 0], hsv[..., 1], hsv[..., 2]).astype(dtype)
     lut, weights, table = _tables(binning)
+    compiled = kernels.hsv_bins(hsv, lut, weights, _key_table_as(binning, np.dtype(dtype)))
+    if compiled is not None:
+        return compiled
     codes = cv2.LUT(hsv, lut)
     # uint16 input keeps cv2.transform's output in uint16 (keys < 65536; exact small integers).
     keys = cv2.transform(codes.astype(np.uint16), weights)

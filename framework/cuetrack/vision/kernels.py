@@ -44,6 +44,33 @@ def _jit(fn):
     return numba.njit(cache=True, nogil=True)(fn)
 
 
+# -- colour: Eq. 12 bins of an HSV region -------------------------------------------------------
+
+
+def _hsv_bins_py(hsv, lut, w_h, w_s, table, out):
+    rows, cols = out.shape
+    for i in range(rows):
+        for j in range(cols):
+            out[i, j] = table[lut[hsv[i, j, 0], 0] * w_h + lut[hsv[i, j, 1], 1] * w_s + lut[hsv[i, j, 2], 2]]
+
+
+_hsv_bins_nb = _jit(_hsv_bins_py)
+
+
+def hsv_bins(hsv: np.ndarray, lut: np.ndarray, weights: np.ndarray, table: np.ndarray) -> np.ndarray | None:
+    """Bin image ``(h, w)`` of the table's dtype from an ``(h, w, 3) uint8`` HSV image, or None.
+
+    ``lut`` (1, 256, 3) uint8 channel codes, ``weights`` (1, 3) code multipliers (the last 1),
+    ``table`` packed code -> bin: the three tables of :class:`cuetrack.vision.colour.HsvBinning`.
+    None without the compiled loops: the caller then runs its OpenCV path (the same integers).
+    """
+    if not enabled():
+        return None
+    out = np.empty(hsv.shape[:2], table.dtype)
+    _hsv_bins_nb(hsv, lut[0], int(weights[0, 0]), int(weights[0, 1]), table, out)
+    return out
+
+
 # -- body: square grids of bins and their Bhattacharyya coefficients ------------------------------
 
 
@@ -438,3 +465,85 @@ def masked_ncc(a: np.ndarray, b: np.ndarray, mask: np.ndarray, start: int, stop:
     floor = np.maximum(count * 16.0, 1e-6)
     ncc = cov / np.maximum(var, floor)
     return np.where(count >= max(min_count, 1), ncc, np.nan)
+
+
+def _pair_ncc_py(uv0a, axa, ga, gya, gxa, gwa, wa, ha, uv0b, axb, gb, gyb, gxb, gwb, wb, hb, offsets, starts, stops, min_counts, out):
+    n = uv0a.shape[0]
+    half = np.float32(0.5)
+    zero = np.float32(0.0)
+    wamax, hamax = np.float32(wa - 1), np.float32(ha - 1)
+    wbmax, hbmax = np.float32(wb - 1), np.float32(hb - 1)
+    size = offsets.shape[0]
+    va = np.empty(size, np.float32)
+    vb = np.empty(size, np.float32)
+    for p in range(n):
+        for q in range(starts.shape[0]):
+            m = 0
+            sa = 0.0
+            sb = 0.0
+            for k in range(starts[q], stops[q]):
+                ox = offsets[k, 0]
+                oy = offsets[k, 1]
+                ua = uv0a[p, 0] + ox * axa[p, 0, 0] + oy * axa[p, 1, 0]
+                wva = uv0a[p, 1] + ox * axa[p, 0, 1] + oy * axa[p, 1, 1]
+                if not (ua >= zero and ua <= wamax and wva >= zero and wva <= hamax):
+                    continue
+                ub = uv0b[p, 0] + ox * axb[p, 0, 0] + oy * axb[p, 1, 0]
+                wvb = uv0b[p, 1] + ox * axb[p, 0, 1] + oy * axb[p, 1, 1]
+                if not (ub >= zero and ub <= wbmax and wvb >= zero and wvb <= hbmax):
+                    continue
+                a = ga[(int(wva + half) - gya) * gwa + int(ua + half) - gxa]
+                b = gb[(int(wvb + half) - gyb) * gwb + int(ub + half) - gxb]
+                va[m] = a
+                vb[m] = b
+                sa += a
+                sb += b
+                m += 1
+            if m < min_counts[q]:
+                out[q, p] = np.nan
+                continue
+            ma = sa / m
+            mb = sb / m
+            cov = 0.0
+            vara = 0.0
+            varb = 0.0
+            for k in range(m):
+                da = va[k] - ma
+                db = vb[k] - mb
+                cov += da * db
+                vara += da * da
+                varb += db * db
+            floor = max(m * 16.0, 1e-6)
+            out[q, p] = cov / max(math.sqrt(vara * varb), floor)
+
+
+_pair_ncc_nb = _jit(_pair_ncc_py)
+
+
+def pair_ncc(view_a: tuple, view_b: tuple, offsets: np.ndarray, slices: list[slice], min_valid: float) -> np.ndarray:
+    """NCC of every particle's patches between two cameras: ``(patches, N) float64``, NaN where not comparable.
+
+    ``view_a``, ``view_b``: ``(uv0, axes, grey, origin, width, height)`` of each camera (see
+    :func:`patch_samples`). A sample counts where it is inside both images; a patch needs
+    ``min_valid`` of its samples. Same numbers as :func:`patch_samples` + :func:`masked_ncc`
+    (which is what runs without the compiled loops).
+    """
+    min_counts = np.array([max(math.ceil(min_valid * (sl.stop - sl.start)), 1) for sl in slices], np.int64)
+    if enabled():
+        uv0a, axa, grey_a, (gya, gxa), wa, ha = view_a
+        uv0b, axb, grey_b, (gyb, gxb), wb, hb = view_b
+        out = np.empty((len(slices), uv0a.shape[0]), np.float64)
+        starts = np.array([sl.start for sl in slices], np.int64)
+        stops = np.array([sl.stop for sl in slices], np.int64)
+        _pair_ncc_nb(
+            uv0a, axa, grey_a.reshape(-1), gya, gxa, grey_a.shape[1], wa, ha,
+            uv0b, axb, grey_b.reshape(-1), gyb, gxb, grey_b.shape[1], wb, hb,
+            offsets, starts, stops, min_counts, out,
+        )
+        return out
+    samples = []
+    for uv0, axes, grey, origin, width, height in (view_a, view_b):
+        samples.append(patch_samples(uv0, axes, offsets, width, height, grey, origin))
+    (a, inside_a), (b, inside_b) = samples
+    both = inside_a & inside_b
+    return np.stack([masked_ncc(a, b, both, sl.start, sl.stop, min_valid) for sl in slices])

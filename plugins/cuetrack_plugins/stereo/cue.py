@@ -100,21 +100,23 @@ class StereoConsistencyCue:
         u, v = kernels.patch_coordinates(*self.patch_geometry(views, cam), self.offsets)
         return np.stack([u, v], axis=2)
 
-    def _sample(self, frame: Frame, cam: int, uv0: np.ndarray, axes: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
-        """Blurred grey values ``(N, S) float32`` of the patch samples and their validity.
+    def _view(self, frame: Frame, cam: int, views: ParticleViews) -> tuple | None:
+        """What :func:`cuetrack.vision.kernels.pair_ncc` needs of camera ``cam``; None without an image.
 
-        Only the part of the image that the samples cover is converted and blurred (the particle
-        cloud is a small part of the image), so the cost does not grow with the image size. The
-        crop has a margin of the blur's radius, so the values are those of the blurred full image.
+        ``(uv0, axes, grey, origin, width, height)``: the patch frames and the blurred grey crop
+        ``(h, w) float32`` whose top-left pixel is ``origin``. Only the part of the image that the
+        samples cover is converted and blurred (the particle cloud is a small part of the
+        image), so the cost does not grow with the image size. The crop has a margin of the
+        blur's radius, so its values are those of the blurred full image.
         """
-        image = frame.images[cam]
+        image = frame.images[cam] if cam < frame.n_cameras else None
         if image is None:
             return None
+        uv0, axes = self.patch_geometry(views, cam)
         h, w = image.shape[:2]
         box = kernels.patch_box(uv0, axes, self.offsets, w, h)
         if box is None:
-            n, s = uv0.shape[0], self.offsets.shape[0]
-            return np.zeros((n, s), np.float32), np.zeros((n, s), bool)
+            return uv0, axes, np.zeros((1, 1), np.float32), (0, 0), w, h
         sigma = self.params.blur_sigma_px
         pad = int(np.ceil(3 * sigma)) + 1
         y0, y1 = max(box[0] - pad, 0), min(box[1] + pad, h)
@@ -123,32 +125,20 @@ class StereoConsistencyCue:
         grey = cv2.cvtColor(crop, cv2.COLOR_BGR2GRAY) if crop.ndim == 3 else crop
         if sigma > 0:
             grey = cv2.GaussianBlur(grey, (0, 0), sigma)
-        grey = np.ascontiguousarray(grey, dtype=np.float32)
-        return kernels.patch_samples(uv0, axes, self.offsets, w, h, grey, (y0, x0))
+        return uv0, axes, np.ascontiguousarray(grey, dtype=np.float32), (y0, x0), w, h
 
     def log_likelihood(self, views: ParticleViews, frame: Frame) -> np.ndarray:
         n = views.n_particles
         states = views.states
-        samples: list[np.ndarray | None] = []
-        valid: list[np.ndarray | None] = []
-        for c in range(self.rig.n_cameras):
-            got = self._sample(frame, c, *self.patch_geometry(views, c)) if c < frame.n_cameras else None
-            samples.append(None if got is None else got[0])
-            valid.append(None if got is None else got[1])
-
+        cams = [self._view(frame, c, views) for c in range(self.rig.n_cameras)]
         total = np.zeros(n)
         p = self.params
         for a, b in self.pairs:
-            sa, sb = samples[a], samples[b]
-            if sa is None or sb is None:
+            if cams[a] is None or cams[b] is None:
                 total += p.sharpness * (p.unseen_ncc - 1.0)
                 continue
-            both = valid[a] & valid[b]  # (N, S)
-            scores = [
-                kernels.masked_ncc(sa, sb, both, sl.start, sl.stop, p.min_valid) for sl in self.patch_slices
-            ]
-            stacked = np.stack(scores)  # (patches, N), NaN where not comparable
-            counted = np.isfinite(stacked)
+            stacked = kernels.pair_ncc(cams[a], cams[b], self.offsets, self.patch_slices, p.min_valid)
+            counted = np.isfinite(stacked)  # (patches, N), NaN where not comparable
             n_counted = counted.sum(axis=0)
             mean = np.where(counted, stacked, 0.0).sum(axis=0) / np.maximum(n_counted, 1)
             ncc = np.where(n_counted > 0, mean, p.unseen_ncc)

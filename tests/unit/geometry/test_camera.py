@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import cv2
 import numpy as np
 import pytest
 from hypothesis import assume, given, settings
@@ -143,3 +144,28 @@ def test_undistort_nan_pixels_stay_nan():
 def test_focal_is_the_mean_focal_length():
     cam = Camera(CALISCOPE_K0, CALISCOPE_D0, 1280, 720)
     assert cam.focal == pytest.approx((903.550124089999 + 907.8788668762852) / 2)
+
+
+@pytest.mark.parametrize("n_coefficients", [0, 4, 5, 8, 12, 14])
+def test_numpy_projection_is_bit_identical_to_opencv(n_coefficients, rng):
+    """Camera.project distorts in numpy for speed; it must give OpenCV's pixels exactly."""
+    D = rng.normal(0.0, 0.03, n_coefficients)
+    if n_coefficients == 14:
+        D[12:] = 0.0  # no sensor tilt: the numpy path (a tilt takes OpenCV's own code)
+    K = np.array([[612.3, 0.4, 320.1], [0.0, 615.7, 241.9], [0.0, 0.0, 1.0]])
+    cam = Camera(K, D, 640, 480)
+    points = np.column_stack([rng.uniform(-0.4, 0.4, (500, 2)), rng.uniform(0.5, 5.0, 500)])
+    uv, _ = cam.project(points)
+    expected = cv2.projectPoints(points, np.zeros(3), np.zeros(3), K, D)[0].reshape(-1, 2)
+    ok = np.isfinite(uv).all(axis=1)
+    assert ok.mean() > 0.9
+    np.testing.assert_array_equal(uv[ok], expected[ok])
+
+
+def test_tilted_sensor_uses_opencv(rng):
+    D = np.zeros(14)
+    D[12:] = (0.01, -0.02)
+    K = np.array([[600.0, 0.0, 320.0], [0.0, 600.0, 240.0], [0.0, 0.0, 1.0]])
+    points = np.column_stack([rng.uniform(-0.3, 0.3, (50, 2)), rng.uniform(1.0, 3.0, 50)])
+    uv, _ = Camera(K, D, 640, 480).project(points)
+    np.testing.assert_array_equal(uv, cv2.projectPoints(points, np.zeros(3), np.zeros(3), K, D)[0].reshape(-1, 2))
