@@ -16,8 +16,9 @@ Conventions of the pages (docs/index.md repeats them for writers):
 - Blocks without an info string, or with another language, are illustrations and are not run.
 
 The commands run from a fresh clone of the repository (``git clone`` of this checkout) whose
-``.venv`` is a link to the running interpreter's environment, so ``.venv/bin/cuetrack-track``
-is the installed command; ``../shared`` links to the real data where it exists. Commands of
+``.venv`` is a link to the running environment (or ``.venv/bin`` to the interpreter's scripts
+folder outside a venv), so
+``.venv/bin/cuetrack-track`` is the installed command; ``../shared`` links to the real data where it exists. Commands of
 cuetrack get extra overrides that make scenes tiny (``SMALL``), so that the pages' own defaults
 (full scenes) stay what a user runs while the suite stays fast.
 """
@@ -37,7 +38,7 @@ import pytest
 REPO = Path(__file__).resolve().parents[2]
 DOCS = REPO / "docs"
 SHARED_DATA = Path(os.environ.get("CUETRACK_SHARED_DATA", REPO.parent / "shared" / "data"))
-VENV = Path(sys.prefix)
+BIN = Path(sys.executable).parent
 
 # The test modules import these helpers as ``docs_helpers`` (pytest runs with
 # --import-mode=importlib, so a conftest is not importable by its own name).
@@ -47,7 +48,7 @@ sys.modules.setdefault("docs_helpers", sys.modules[__name__])
 SMALL: dict[str, list[str]] = {
     "cuetrack-track": ["n_frames=8", "max_frames=8", "progress=false"],
     "cuetrack-simulate": ["n_frames=8", "progress=false"],
-    "cuetrack-eval": ["n_frames=8", "max_frames=8", "scene.width=320", "scene.height=240", "progress=false", "report.plots=false"],
+    "cuetrack-eval": ["n_frames=8", "max_frames=8", "scene.width=160", "scene.height=120", "progress=false", "report.plots=false"],
     "cuetrack-import": ["max_frames=8"],
     "cuetrack-render-video": ["max_frames=8", "progress=false"],
 }
@@ -164,12 +165,20 @@ class Workspace:
     def __init__(self, root: Path, cache: Path) -> None:
         self.root = root
         self.clone = root / "cuetrack"
+        if not (REPO / ".git").exists():
+            pytest.skip(f"{REPO} is not a git checkout: the docs tests run from a clone of it")
         subprocess.run(
             ["git", "clone", "--quiet", "--no-hardlinks", str(REPO), str(self.clone)],
             check=True,
             capture_output=True,
         )
-        (self.clone / ".venv").symlink_to(VENV, target_is_directory=True)
+        # .venv/bin/<command> is the running environment's command: the venv itself (Python
+        # finds its site-packages from the venv's pyvenv.cfg), else the interpreter's scripts.
+        if sys.prefix != sys.base_prefix:
+            (self.clone / ".venv").symlink_to(sys.prefix, target_is_directory=True)
+        else:
+            (self.clone / ".venv").mkdir()
+            (self.clone / ".venv" / "bin").symlink_to(BIN, target_is_directory=True)
         if SHARED_DATA.is_dir():
             (root / "shared").symlink_to(SHARED_DATA.parent, target_is_directory=True)
         self.env = {k: v for k, v in os.environ.items() if not k.startswith("CUETRACK_")}

@@ -1,7 +1,8 @@
 """Every experiment config (conf/experiment/*.yaml) smoke-runs end to end on tiny scenes.
 
-The sweep is the experiment's own (every tracker, sequence and seed it lists); only the scenes
-are made tiny from the command line (160 x 120, 8 frames), as a user would to try it out. Where
+The sweep is the experiment's own (every tracker and sequence it lists) with one tracker seed
+(``seed=0``: the other seeds only repeat the same jobs); the scenes are made tiny from the command
+line (160 x 120, 8 frames), as a user would to try it out. Where
 the real data exists, the paper experiment's real recording is a tiny import of it.
 """
 
@@ -18,7 +19,7 @@ from docs_helpers import REPO, SHARED_DATA
 
 BIN = Path(sys.executable).parent
 EXPERIMENTS = sorted(p.stem for p in (REPO / "conf" / "experiment").glob("*.yaml"))
-TINY = ["n_frames=8", "max_frames=8", "scene.width=160", "scene.height=120", "progress=false", "report.plots=false"]
+TINY = ["seed=0", "n_frames=8", "max_frames=8", "scene.width=160", "scene.height=120", "progress=false", "report.plots=false"]
 
 
 @pytest.mark.parametrize("experiment", EXPERIMENTS)

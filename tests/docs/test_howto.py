@@ -26,4 +26,6 @@ def test_howto_runs_as_written(page, workspace):
     runnable = [b for b in parse_blocks(page) if b.info in ("bash", "console")]
     assert runnable, f"{page.name} has no runnable block"
     ran = workspace.run_page(page)
+    if not ran and any("docs-test: needs-shared-data" in b.markers for b in runnable):
+        pytest.skip(f"every runnable block of {page.name} needs the real data (../shared/data)")
     assert ran or all(b.marker("docs-test: skip") is not None for b in runnable)
