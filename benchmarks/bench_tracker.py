@@ -14,9 +14,10 @@ the median over ``--repeats`` passes.
 Tables printed:
 
 1. The tracking step: frames per second and milliseconds per stage, exclusive (a stage's time
-   excludes the stages it calls): ``colour`` (HSV conversion and binning of the image region the
-   particles cover, shared by the cues), ``skin``, ``body``, ``stereo`` (the cue's own grey crop,
-   blur and sampling included), ``project`` (particles into every camera), ``motion``,
+   excludes the stages it calls): ``colour`` (the per-frame image work on the region the
+   particles cover: HSV conversion and binning shared by the skin and body cues, and the stereo
+   cue's grey crop and blur), ``skin``, ``body``, ``stereo`` (sampling and scoring only),
+   ``project`` (particles into every camera), ``motion``,
    ``resample``, and ``bookkeeping`` (the rest of the step: weights, estimate, evidence).
 2. The per-particle reference cues (``benchmarks/reference_cues.py``: calcHist/compareHist in a
    Python loop) against the production skin + body cues on the same particles and frames, and
@@ -53,6 +54,7 @@ from cuetrack.interfaces import Frame  # noqa: E402
 from cuetrack.sim import SimulatedSource  # noqa: E402
 from cuetrack.vision import kernels  # noqa: E402
 from cuetrack.vision.colour import LazyImage  # noqa: E402
+from cuetrack_plugins.stereo import cue as stereo_cue  # noqa: E402
 
 STAGES = ("colour", "skin", "body", "stereo", "project", "motion", "resample", "bookkeeping")
 
@@ -160,6 +162,9 @@ def instrument(tracker, clock: StageClock):
     original_fill = LazyImage._fill
     LazyImage._fill = clock.wrap("colour", original_fill)
     undo.append(lambda: setattr(LazyImage, "_fill", original_fill))
+    original_grey = stereo_cue.blurred_grey  # the stereo cue's per-frame grey crop and blur
+    stereo_cue.blurred_grey = clock.wrap("colour", original_grey)
+    undo.append(lambda: setattr(stereo_cue, "blurred_grey", original_grey))
 
     def restore() -> None:
         for fn in reversed(undo):

@@ -128,7 +128,7 @@ def _key_table_as(binning: HsvBinning, dtype: np.dtype) -> np.ndarray:
     return _tables(binning)[2].astype(dtype)
 
 
-def hsv_to_bins(hsv: np.ndarray, binning: HsvBinning, dtype: type = np.int32) -> np.ndarray:
+def hsv_to_bins(hsv: np.ndarray, binning: HsvBinning, dtype: type = np.int32, out: np.ndarray | None = None) -> np.ndarray:
     """Bin index image of an OpenCV 8-bit HSV image.
 
     Parameters
@@ -138,13 +138,15 @@ def hsv_to_bins(hsv: np.ndarray, binning: HsvBinning, dtype: type = np.int32) ->
     binning : HsvBinning
 
     dtype : integer type of the result (``np.uint16`` holds any binning of up to 65536 bins)
+    out : (H, W) array of ``dtype``, optional
+        Where the compiled loop may write the result (it is returned either way).
 
     Returns
     -------
     (H, W) int32 (or ``dtype``)
         Bin index in ``[0, binning.n_bins)``.
     """
-    hsv = np.ascontiguousarray(hsv, dtype=np.uint8)
+    hsv = np.asarray(hsv, dtype=np.uint8)
     if hsv.ndim != 3 or hsv.shape[2] != 3:
         raise ValueError(f"expected an (H, W, 3) HSV image, got shape {hsv.shape}")
     if hsv.size == 0:
@@ -152,9 +154,10 @@ def hsv_to_bins(hsv: np.ndarray, binning: HsvBinning, dtype: type = np.int32) ->
     if binning.n_keys > 65536:  # keys would not fit uint16: fine binnings take the plain numpy path
         return binning.bins_of(hsv[..., 0], hsv[..., 1], hsv[..., 2]).astype(dtype)
     lut, weights, table = _tables(binning)
-    compiled = kernels.hsv_bins(hsv, lut, weights, _key_table_as(binning, np.dtype(dtype)))
+    compiled = kernels.hsv_bins(hsv, lut, weights, _key_table_as(binning, np.dtype(dtype)), out)
     if compiled is not None:
         return compiled
+    hsv = np.ascontiguousarray(hsv)
     codes = cv2.LUT(hsv, lut)
     # uint16 input keeps cv2.transform's output in uint16 (keys < 65536; exact small integers).
     keys = cv2.transform(codes.astype(np.uint16), weights)
@@ -207,7 +210,9 @@ class LazyImage:
     channels : int
         0 for a 2-d image, else the size of the last axis.
     dtype : numpy dtype of the buffer
-    compute : callable ``(y0, y1, x0, x1) -> (y1 - y0, x1 - x0[, channels]) array``
+    compute : callable ``(y0, y1, x0, x1, out) -> (y1 - y0, x1 - x0[, channels]) array``
+        The values of image rows ``y0:y1``, columns ``x0:x1``; it may write them into ``out``
+        (a view of the buffer) and return it.
     pad : int
         Border width around the image (buffer index ``[pad + row, pad + col]``).
     fill : int
@@ -266,7 +271,10 @@ class LazyImage:
 
     def _fill(self, y0: int, y1: int, x0: int, x1: int) -> None:
         p = self.pad
-        self.buffer[p + y0 : p + y1, p + x0 : p + x1] = self._compute(y0, y1, x0, x1)
+        target = self.buffer[p + y0 : p + y1, p + x0 : p + x1]
+        values = self._compute(y0, y1, x0, x1, target)
+        if values is not target:  # computed elsewhere: copy in
+            target[...] = values
 
 
 def frame_hsv_lazy(frame: Frame, cam: int) -> LazyImage | None:
@@ -276,8 +284,8 @@ def frame_hsv_lazy(frame: Frame, cam: int) -> LazyImage | None:
         return None
 
     def make() -> LazyImage:
-        def convert(y0: int, y1: int, x0: int, x1: int) -> np.ndarray:
-            return cv2.cvtColor(image[y0:y1, x0:x1], cv2.COLOR_BGR2HSV)
+        def convert(y0: int, y1: int, x0: int, x1: int, out: np.ndarray) -> np.ndarray:
+            return cv2.cvtColor(image[y0:y1, x0:x1], cv2.COLOR_BGR2HSV, dst=out)
 
         return LazyImage(image.shape[:2], 3, np.uint8, convert)
 
@@ -296,8 +304,8 @@ def frame_bins_lazy(frame: Frame, cam: int, binning: HsvBinning) -> LazyImage | 
         return None
 
     def make() -> LazyImage:
-        def convert(y0: int, y1: int, x0: int, x1: int) -> np.ndarray:
-            return hsv_to_bins(hsv.ensure(y0, y1, x0, x1)[y0:y1, x0:x1], binning, np.uint16)
+        def convert(y0: int, y1: int, x0: int, x1: int, out: np.ndarray) -> np.ndarray:
+            return hsv_to_bins(hsv.ensure(y0, y1, x0, x1)[y0:y1, x0:x1], binning, np.uint16, out=out)
 
         return LazyImage((hsv.height, hsv.width), 0, np.uint16, convert, pad=1, fill=binning.n_bins)
 

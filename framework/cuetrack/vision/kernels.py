@@ -57,16 +57,18 @@ def _hsv_bins_py(hsv, lut, w_h, w_s, table, out):
 _hsv_bins_nb = _jit(_hsv_bins_py)
 
 
-def hsv_bins(hsv: np.ndarray, lut: np.ndarray, weights: np.ndarray, table: np.ndarray) -> np.ndarray | None:
+def hsv_bins(hsv: np.ndarray, lut: np.ndarray, weights: np.ndarray, table: np.ndarray, out: np.ndarray | None = None) -> np.ndarray | None:
     """Bin image ``(h, w)`` of the table's dtype from an ``(h, w, 3) uint8`` HSV image, or None.
 
     ``lut`` (1, 256, 3) uint8 channel codes, ``weights`` (1, 3) code multipliers (the last 1),
     ``table`` packed code -> bin: the three tables of :class:`cuetrack.vision.colour.HsvBinning`.
     None without the compiled loops: the caller then runs its OpenCV path (the same integers).
+    ``out`` (h, w) of the table's dtype, optional: written and returned.
     """
     if not enabled():
         return None
-    out = np.empty(hsv.shape[:2], table.dtype)
+    if out is None or out.shape != hsv.shape[:2] or out.dtype != table.dtype:
+        out = np.empty(hsv.shape[:2], table.dtype)
     _hsv_bins_nb(hsv, lut[0], int(weights[0, 0]), int(weights[0, 1]), table, out)
     return out
 

@@ -87,7 +87,7 @@ class SkinColourCue:
         """
         if not isinstance(hsv, LazyImage):
             image = np.ascontiguousarray(hsv, dtype=np.uint8)
-            hsv = LazyImage(image.shape[:2], 3, np.uint8, lambda y0, y1, x0, x1: image[y0:y1, x0:x1])
+            hsv = LazyImage(image.shape[:2], 3, np.uint8, lambda y0, y1, x0, x1, out: image[y0:y1, x0:x1])
         return disk_table_mean(hsv, centres, radii * self.disk_scale, self.pattern, self.table)
 
     def per_camera_log_likelihood(self, views: ParticleViews, frame: Frame) -> tuple[np.ndarray, np.ndarray]:

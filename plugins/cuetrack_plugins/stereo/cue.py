@@ -121,11 +121,7 @@ class StereoConsistencyCue:
         pad = int(np.ceil(3 * sigma)) + 1
         y0, y1 = max(box[0] - pad, 0), min(box[1] + pad, h)
         x0, x1 = max(box[2] - pad, 0), min(box[3] + pad, w)
-        crop = image[y0:y1, x0:x1]
-        grey = cv2.cvtColor(crop, cv2.COLOR_BGR2GRAY) if crop.ndim == 3 else crop
-        if sigma > 0:
-            grey = cv2.GaussianBlur(grey, (0, 0), sigma)
-        return uv0, axes, np.ascontiguousarray(grey, dtype=np.float32), (y0, x0), w, h
+        return uv0, axes, blurred_grey(image[y0:y1, x0:x1], sigma), (y0, x0), w, h
 
     def log_likelihood(self, views: ParticleViews, frame: Frame) -> np.ndarray:
         n = views.n_particles
@@ -147,6 +143,14 @@ class StereoConsistencyCue:
         if p.radius_std > 0:
             total += -0.5 * ((states[:, RADIUS] - p.radius_mean) / p.radius_std) ** 2
         return total
+
+
+def blurred_grey(crop: np.ndarray, sigma: float) -> np.ndarray:
+    """``(h, w) float32`` grey values of a BGR (or grey) crop, Gaussian-blurred by ``sigma`` pixels."""
+    grey = cv2.cvtColor(crop, cv2.COLOR_BGR2GRAY) if crop.ndim == 3 else crop
+    if sigma > 0:
+        grey = cv2.GaussianBlur(grey, (0, 0), sigma)
+    return np.ascontiguousarray(grey, dtype=np.float32)
 
 
 def build_stereo_cue(params: StereoCueParams, context) -> StereoConsistencyCue:

@@ -36,7 +36,7 @@ def random_image(rng, h=60, w=80):
 def test_lazy_image_equals_the_full_conversion_whatever_the_requests(rng):
     image = random_image(rng)
     full = cv2.cvtColor(image, cv2.COLOR_BGR2HSV)
-    lazy = LazyImage(image.shape[:2], 3, np.uint8, lambda y0, y1, x0, x1: cv2.cvtColor(image[y0:y1, x0:x1], cv2.COLOR_BGR2HSV))
+    lazy = LazyImage(image.shape[:2], 3, np.uint8, lambda y0, y1, x0, x1, out: cv2.cvtColor(image[y0:y1, x0:x1], cv2.COLOR_BGR2HSV))
     covered = np.zeros(image.shape[:2], bool)
     for _ in range(12):
         y0, x0 = rng.integers(-5, 60), rng.integers(-5, 80)
