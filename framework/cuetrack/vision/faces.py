@@ -183,25 +183,33 @@ class FaceDetector:
         """The detector's input: ``(H, W) uint8`` grey."""
         return cv2.cvtColor(bgr, cv2.COLOR_BGR2GRAY) if bgr.ndim == 3 else bgr
 
-    def _detect_grey(self, grey: np.ndarray) -> np.ndarray:
+    def _detect_grey(self, grey: np.ndarray, min_size: int | None = None, max_size: int | None = None) -> np.ndarray:
         h, w = grey.shape[:2]
-        if min(h, w) < max(self.min_size, 1):
+        min_side = self.min_size if min_size is None else int(min_size)
+        max_side = self.max_size if max_size is None else int(max_size)
+        if min(h, w) < max(min_side, 1):
             return _empty_boxes()
         if self.equalise:
             grey = cv2.equalizeHist(np.ascontiguousarray(grey))
-        max_side = self.max_size if self.max_size > 0 else min(h, w)
+        max_side = min(max_side, min(h, w)) if max_side > 0 else min(h, w)
         found = self._classifier.detectMultiScale(
             grey,
             scaleFactor=self.scale_factor,
             minNeighbors=self.min_neighbors,
-            minSize=(self.min_size, self.min_size),
+            minSize=(min_side, min_side),
             maxSize=(max_side, max_side),
         )
         if len(found) == 0:
             return _empty_boxes()
         return np.asarray(found, dtype=np.int32).reshape(-1, 4)
 
-    def detect(self, bgr: np.ndarray, rois: np.ndarray | None = None) -> np.ndarray:
+    def detect(
+        self,
+        bgr: np.ndarray,
+        rois: np.ndarray | None = None,
+        min_size: int | None = None,
+        max_size: int | None = None,
+    ) -> np.ndarray:
         """Find frontal faces.
 
         Parameters
@@ -209,6 +217,8 @@ class FaceDetector:
         bgr : (H, W, 3) uint8 BGR (or (H, W) uint8 grey)
         rois : (R, 4) int ``x, y, w, h``, optional
             Regions of interest; None searches the whole image, an empty array finds nothing.
+        min_size, max_size : int, optional
+            Face side limits (pixels) of this call, instead of the detector's own.
 
         Returns
         -------
@@ -217,13 +227,13 @@ class FaceDetector:
         grey = self.grey(bgr)
         height, width = grey.shape[:2]
         if rois is None:
-            boxes = self._detect_grey(grey)
+            boxes = self._detect_grey(grey, min_size, max_size)
         else:
             rois = np.asarray(rois).reshape(-1, 4)
             padded = pad_boxes(rois, self.roi_pad, width, height)
             found = []
             for x, y, w, h in padded:  # one cascade run per region (a few per image)
-                hits = self._detect_grey(grey[y : y + h, x : x + w])
+                hits = self._detect_grey(grey[y : y + h, x : x + w], min_size, max_size)
                 found.append(hits + np.array([x, y, 0, 0], dtype=np.int32))
             boxes = np.concatenate(found) if found else _empty_boxes()
         return merge_duplicates(boxes)
