@@ -15,7 +15,8 @@ with its running level and spread while the track was good. A step far below it 
 particle in view) is a low-evidence step: the initialiser runs and restarts the track where it
 finds the person; otherwise the filter predicts (the likelihood counts with exponent
 ``low_evidence_weight``, velocities decay). After ``loss_time_s`` seconds of low evidence the
-track is lost. See docs/explanation/design-decisions.md.
+track is lost, or after ``out_of_view_time_s`` when most of the cloud's weight is also outside
+every image (the person walked out of the views: a prediction there cannot be checked). See docs/explanation/design-decisions.md.
 """
 
 from __future__ import annotations
@@ -69,6 +70,9 @@ class ParticleFilterParams:
     """A drop is low only if also more than this many running standard deviations of the evidence."""
     loss_time_s: float = 1.5
     """How long the evidence may stay low (or the cloud out of view) before the track is lost."""
+    out_of_view_time_s: float = 0.4
+    """Lost sooner when, during low evidence, most of the cloud's weight is outside every image
+    this long: a person who walked out of the views is not predicted for ``loss_time_s``."""
     evidence_rate: float = 0.05
     """Rate of the running level of the log evidence (exponential moving average per frame)."""
     redetect: bool = True
@@ -117,6 +121,7 @@ class ParticleFilterTracker:
         loss_drop: float = 6.0,
         loss_sigmas: float = 4.0,
         loss_time_s: float = 1.5,
+        out_of_view_time_s: float = 0.4,
         evidence_rate: float = 0.05,
         redetect: bool = True,
         velocity_decay_s: float = 0.5,
@@ -140,6 +145,7 @@ class ParticleFilterTracker:
         self.loss_drop = float(loss_drop)
         self.loss_sigmas = float(loss_sigmas)
         self.loss_time_s = float(loss_time_s)
+        self.out_of_view_time_s = float(out_of_view_time_s)
         self.evidence_rate = float(evidence_rate)
         self.redetect = bool(redetect)
         self.velocity_decay_s = float(velocity_decay_s)
@@ -154,6 +160,7 @@ class ParticleFilterTracker:
         self._evidence_level: float | None = None
         self._evidence_var = 0.0
         self._bad_since: float | None = None
+        self._unseen_since: float | None = None
         self._frames_since_start = 0
 
     @property
@@ -187,6 +194,7 @@ class ParticleFilterTracker:
         self._last_time = frame.timestamp
         self._evidence_level = None
         self._bad_since = None
+        self._unseen_since = None
         self._frames_since_start = 0
         log.info("frame %d: person detected at %s", frame.index, np.round(init.target.position, 3))
         return True
@@ -213,13 +221,15 @@ class ParticleFilterTracker:
             return Estimate.none("lost")
 
         any_visible = bool(np.any(views.visible))
+        # Weight of the particles some camera can see (prior weights: before this step's cues).
+        in_view = float(np.exp(self.log_weights) @ np.any(views.visible, axis=0))
         bad = self._is_bad(log_evidence, any_visible)
         if bad:
             if self.redetect and dt > 0 and self._start(frame):
                 # The person was found again (elsewhere): a fresh cloud beats a drifting one.
                 views = project_particles(self.rig, self.states, frame)
                 return self._weigh_and_estimate(frame, views, dt=0.0)
-            if self._is_lost(frame.timestamp):
+            if self._is_lost(frame.timestamp, out_of_view=in_view < 0.5):
                 log.info("frame %d: track lost", frame.index)
                 self.reset()
                 return Estimate.none("lost")
@@ -231,6 +241,7 @@ class ParticleFilterTracker:
                 self.states[:, VELOCITY] *= np.exp(-dt / self.velocity_decay_s)
         else:
             self._bad_since = None
+            self._unseen_since = None
 
         weights, _ = normalise_log_weights(log_w)
         n_eff = effective_sample_size(log_w)
@@ -287,10 +298,16 @@ class ParticleFilterTracker:
             self._evidence_var = (1 - self.evidence_rate) * (var + self.evidence_rate * delta * delta)
         return bad
 
-    def _is_lost(self, t: float) -> bool:
-        """Bad for ``loss_time_s`` seconds in a row."""
+    def _is_lost(self, t: float, out_of_view: bool = False) -> bool:
+        """Bad for ``loss_time_s`` seconds in a row, or bad and out of view for ``out_of_view_time_s``."""
         if self._bad_since is None:
             self._bad_since = t
+        if not out_of_view:
+            self._unseen_since = None
+        elif self._unseen_since is None:
+            self._unseen_since = t
+        if self._unseen_since is not None and t - self._unseen_since >= self.out_of_view_time_s:
+            return True
         return t - self._bad_since >= self.loss_time_s
 
 
@@ -335,6 +352,7 @@ def build_particle_filter(params: ParticleFilterParams, context: BuildContext) -
         loss_drop=params.loss_drop,
         loss_sigmas=params.loss_sigmas,
         loss_time_s=params.loss_time_s,
+        out_of_view_time_s=params.out_of_view_time_s,
         evidence_rate=params.evidence_rate,
         redetect=params.redetect,
         velocity_decay_s=params.velocity_decay_s,

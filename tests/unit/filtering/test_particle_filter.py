@@ -47,6 +47,15 @@ class PixelCue:
         return np.where(views.visible, ll, -50.0).sum(axis=0)
 
 
+class FlooredPixelCue(PixelCue):
+    """PixelCue whose per-camera log likelihood never drops below the unseen value (-50)."""
+
+    def log_likelihood(self, views, frame):
+        d2 = np.sum((views.centres - self.observed[frame.index][:, None, :]) ** 2, axis=2)
+        ll = np.maximum(-0.5 * d2 / self.sigma**2, -50.0)
+        return np.where(views.visible, ll, -50.0).sum(axis=0)
+
+
 class StartAt:
     def __init__(self, position):
         self.position = np.asarray(position, dtype=float)
@@ -175,3 +184,27 @@ def test_low_evidence_is_flagged_and_the_detector_restarts_the_track(rng):
     # (which finds the person from frame 45) restarts the track there
     assert np.linalg.norm(est[46].position - truth[46]) < 0.1
     assert np.mean([np.linalg.norm(e.position - g) for e, g in zip(est[50:], truth[50:])]) < 0.1
+
+
+def test_a_target_leaving_every_view_is_lost_after_out_of_view_time(rng):
+    """Stands, then walks out to the right at 1 m/s: lost soon after the cloud leaves the images."""
+    rig = _rig()
+    fps, n = 15.0, 90
+    t = np.arange(n) / fps
+    truth = np.stack([np.maximum(t - 1.0, 0.0) * 1.0, np.zeros(n), np.full(n, 2.5)], axis=1)
+    tracker = _tracker(rig, truth[0], 4)
+    tracker.redetect = False
+    tracker.loss_time_s = 3.0  # long: only the out-of-view rule can end the track early
+    tracker.out_of_view_time_s = 0.4
+    tracker.velocity_decay_s = 0.0  # keep walking in the prediction (the default decay parks it at the edge)
+    centres, _, visible = rig.project(truth, np.full(n, 0.1))
+    # The target's true projection, also once it is beyond the image edge. As with the image cues,
+    # an unseen particle scores the worst value an in-view one can get (the floor): nothing holds
+    # the cloud at the image border, the motion model carries it out.
+    tracker.cues[0] = FlooredPixelCue({i: centres[:, i] for i in range(n)}, sigma_px=6.0)
+    states = [tracker.step(Frame(i, float(ti), (np.zeros((480, 640, 3), np.uint8),) * 2)).state for i, ti in enumerate(t)]
+    gone = int(np.flatnonzero(~visible.all(axis=0))[0])
+    assert all(s == "tracking" for s in states[:gone])
+    lost_at = states.index("lost")
+    # Low evidence once the cloud has followed it out, then 0.4 s: well before the 3 s loss_time_s.
+    assert gone < lost_at <= gone + int(1.5 * fps), (gone, lost_at)
