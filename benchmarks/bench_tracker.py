@@ -286,18 +286,18 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--quick", action="store_true", help="small run (< 1 min): 320x240 and 640x480, fewer frames")
     parser.add_argument("--particles", default=None, help="comma list (default 100,400,1600,6400)")
     parser.add_argument("--sizes", default=None, help="comma list WxH (default 320x240,640x480,1280x720)")
-    parser.add_argument("--frames", type=int, default=None, help="rendered frames per size (default 40, quick 16)")
+    parser.add_argument("--frames", type=int, default=None, help="rendered frames per size (default 40, quick 12)")
     parser.add_argument("--repeats", type=int, default=None, help="passes per row, median reported (default 3, quick 1)")
     parser.add_argument("--kernels", choices=("auto", "numpy", "both"), default="auto", help="compiled loops (numba when installed), numpy twins, or both")
-    parser.add_argument("--memory-steps", type=int, default=None, help="frames of the long run (default 10000, quick 1500)")
+    parser.add_argument("--memory-steps", type=int, default=None, help="frames of the long run (default 10000, quick 1000)")
     parser.add_argument("--json", default=None, help="write all rows to this JSON file")
     args = parser.parse_args(argv)
     quick = args.quick
     particles = [int(v) for v in (args.particles or ("100,400,1600" if quick else "100,400,1600,6400")).split(",")]
     sizes = [tuple(int(v) for v in s.split("x")) for s in (args.sizes or ("320x240,640x480" if quick else "320x240,640x480,1280x720")).split(",")]
-    n_frames = args.frames or (16 if quick else 40)
+    n_frames = args.frames or (12 if quick else 40)
     repeats = args.repeats or (1 if quick else 3)
-    memory_steps = args.memory_steps or (1500 if quick else 10000)
+    memory_steps = args.memory_steps or (1000 if quick else 10000)
     paths = {"auto": [kernels.HAVE_NUMBA], "numpy": [False], "both": [True, False] if kernels.HAVE_NUMBA else [False]}[args.kernels]
     cv2.setNumThreads(1)
     host = prepare_plugins()
