@@ -83,6 +83,14 @@ class ParticleFilterParams:
     """While the evidence is low, the likelihood counts with this exponent (1: fully; 0: predict only)."""
     warmup_frames: int = 5
     """Frames after a (re)start that set the evidence's running level; never judged low."""
+    verify_drop: float = 3.0
+    """A step whose evidence is this far (natural log units) below its running level, but not low
+    enough to be judged low, runs the initialiser: the cloud moves to what it finds if the cues
+    (with their current targets) prefer that by ``verify_margin``. Negative: never."""
+    verify_every_s: float = 0.5
+    """At most one such verification per this many seconds (detection is the costly step)."""
+    verify_margin: float = 2.0
+    """How much higher (natural log units) the found cloud's evidence must be to replace the track."""
     cue_params: Any = None
     motion_params: Any = None
     initialiser_params: Any = None
@@ -127,6 +135,9 @@ class ParticleFilterTracker:
         velocity_decay_s: float = 0.5,
         low_evidence_weight: float = 0.0,
         warmup_frames: int = 5,
+        verify_drop: float = 3.0,
+        verify_every_s: float = 0.5,
+        verify_margin: float = 2.0,
     ) -> None:
         if n_particles < 1:
             raise ConfigError(f"tracker.n_particles must be >= 1, got {n_particles}")
@@ -151,6 +162,9 @@ class ParticleFilterTracker:
         self.velocity_decay_s = float(velocity_decay_s)
         self.low_evidence_weight = float(low_evidence_weight)
         self.warmup_frames = int(warmup_frames)
+        self.verify_drop = float(verify_drop)
+        self.verify_every_s = float(verify_every_s)
+        self.verify_margin = float(verify_margin)
         self.reset()
 
     def reset(self) -> None:
@@ -161,6 +175,7 @@ class ParticleFilterTracker:
         self._evidence_var = 0.0
         self._bad_since: float | None = None
         self._unseen_since: float | None = None
+        self._last_verify = -np.inf
         self._frames_since_start = 0
 
     @property
@@ -224,6 +239,12 @@ class ParticleFilterTracker:
         # Weight of the particles some camera can see (prior weights: before this step's cues).
         in_view = float(np.exp(self.log_weights) @ np.any(views.visible, axis=0))
         bad = self._is_bad(log_evidence, any_visible)
+        if not bad and dt > 0 and self._verify_due(frame.timestamp, log_evidence):
+            moved = self._verify(frame, log_evidence)
+            if moved is not None:
+                views, log_lik = moved
+                log_w = self.log_weights + log_lik
+                log_evidence = log_sum_exp(log_w)
         if bad:
             if self.redetect and dt > 0 and self._start(frame):
                 # The person was found again (elsewhere): a fresh cloud beats a drifting one.
@@ -262,6 +283,41 @@ class ParticleFilterTracker:
             self.states = self.states[idx]
             self.log_weights = np.full(self.states.shape[0], -np.log(self.states.shape[0]))
         return estimate
+
+    def _verify_due(self, t: float, log_evidence: float) -> bool:
+        """A doubtful step (evidence below its level by ``verify_drop``), not verified recently."""
+        level = self._evidence_level
+        if self.verify_drop < 0 or level is None or self._frames_since_start <= self.warmup_frames:
+            return False
+        if log_evidence >= level - self.verify_drop or t - self._last_verify < self.verify_every_s:
+            return False
+        self._last_verify = t
+        return True
+
+    def _verify(self, frame: Frame, log_evidence: float) -> tuple[ParticleViews, np.ndarray] | None:
+        """Is the person the initialiser finds a better hypothesis than the track? Move there if so.
+
+        A cloud can slide away (along a viewing ray, in a fast reversal) while every cue still
+        scores it plausibly, and the loss criterion, which compares the evidence with its own
+        recent level, does not fire. A detection found elsewhere is scored by the same cues with the
+        same targets, so a distractor's face (another shirt) does not win; the cues' targets are
+        kept. Returns the new cloud's views and log likelihoods, or None when the track stays.
+        """
+        init = self.initialiser.initialise(frame, self.n_particles, self.rng)
+        if init is None:
+            return None
+        views = project_particles(self.rig, init.states, frame)
+        log_lik = np.zeros(init.states.shape[0])
+        for cue in self.cues:
+            log_lik += cue.log_likelihood(views, frame)
+        init_log_w = init.log_weights - log_sum_exp(init.log_weights)
+        if not log_sum_exp(init_log_w + log_lik) > log_evidence + self.verify_margin:
+            return None
+        log.info("frame %d: a detection scores better than the track; moved to %s", frame.index,
+                 np.round(init.target.position, 3))
+        self.states = init.states
+        self.log_weights = init_log_w
+        return views, log_lik
 
     def _end_step(self, frame: Frame, mean: np.ndarray, estimate: Estimate) -> None:
         adaptive = [cue for cue in self.cues if hasattr(cue, "end_step")]
@@ -358,6 +414,9 @@ def build_particle_filter(params: ParticleFilterParams, context: BuildContext) -
         velocity_decay_s=params.velocity_decay_s,
         low_evidence_weight=params.low_evidence_weight,
         warmup_frames=params.warmup_frames,
+        verify_drop=params.verify_drop,
+        verify_every_s=params.verify_every_s,
+        verify_margin=params.verify_margin,
     )
 
 

@@ -18,6 +18,7 @@ import itertools
 from dataclasses import dataclass
 from typing import Any
 
+import cv2
 import numpy as np
 
 from cuetrack.geometry.camera import Camera
@@ -278,7 +279,7 @@ class FaceSearch:
         self._cache_key = (
             "face_boxes", c.use_skin_roi, c.skin_threshold, c.skin_min_area, c.skin_pad,
             c.cascade, c.scale_factor, c.min_neighbors, c.min_size, c.max_size, c.equalise,
-            c.roi_pad, id(skin_model),
+            c.roi_pad, c.max_detect_width, id(skin_model),
         )  # fmt: skip
 
     def boxes_in(self, bgr: np.ndarray, skin_mask: np.ndarray | None = None) -> np.ndarray:
@@ -299,6 +300,14 @@ class FaceSearch:
                 continue
 
             def compute(cam: int = cam, image: np.ndarray = image) -> np.ndarray:
+                width = image.shape[1]
+                if 0 < self.config.max_detect_width < width:
+                    # Large images are searched at a reduced size: the cascade's cost grows with the
+                    # pixels, a face a few metres away is still tens of pixels wide there.
+                    scale = self.config.max_detect_width / width
+                    small = cv2.resize(image, None, fx=scale, fy=scale, interpolation=cv2.INTER_AREA)
+                    found = self.boxes_in(small)
+                    return np.round(found / scale).astype(np.int32).reshape(-1, 4)
                 mask = None
                 if self.config.use_skin_roi and hasattr(self.skin_model, "probability_image_hsv"):
                     # Shares the skin cue's per-frame probability image (same model object).

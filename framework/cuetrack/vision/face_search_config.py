@@ -26,6 +26,9 @@ class FaceSearchConfig:
         Skin boxes grow by this fraction of their side before intersecting boxes are merged.
     cascade, scale_factor, min_neighbors, min_size, max_size, equalise, roi_pad
         :class:`~cuetrack.vision.faces.FaceDetector` parameters.
+    max_detect_width : int
+        Images wider than this are searched downscaled to this width (boxes are returned in full
+        image pixels); 0: always at full size.
     max_faces_per_camera : int
         Only the largest this-many boxes of a camera take part in the matching (bounds the
         combinations at ``(max_faces_per_camera + 1) ** C``).
@@ -62,6 +65,7 @@ class FaceSearchConfig:
     max_size: int = 0
     equalise: bool = False
     roi_pad: float = 0.75
+    max_detect_width: int = 640
     max_faces_per_camera: int = 6
     max_reprojection_error: float = 0.3
     min_depth: float = 0.2

@@ -196,6 +196,7 @@ def test_a_target_leaving_every_view_is_lost_after_out_of_view_time(rng):
     tracker.redetect = False
     tracker.loss_time_s = 3.0  # long: only the out-of-view rule can end the track early
     tracker.out_of_view_time_s = 0.4
+    tracker.verify_drop = -1.0  # StartAt would "find" the person at the start point: not here
     tracker.velocity_decay_s = 0.0  # keep walking in the prediction (the default decay parks it at the edge)
     centres, _, visible = rig.project(truth, np.full(n, 0.1))
     # The target's true projection, also once it is beyond the image edge. As with the image cues,
@@ -208,3 +209,29 @@ def test_a_target_leaving_every_view_is_lost_after_out_of_view_time(rng):
     lost_at = states.index("lost")
     # Low evidence once the cloud has followed it out, then 0.4 s: well before the 3 s loss_time_s.
     assert gone < lost_at <= gone + int(1.5 * fps), (gone, lost_at)
+
+
+@pytest.mark.parametrize("verify_drop", [3.0, -1.0])
+def test_verification_moves_a_slid_cloud_back_to_the_detection(verify_drop, rng):
+    """A cloud pushed 1 m off a standing target (beyond the cue's reach), the loss criterion unable to fire."""
+    rig = _rig()
+    fps, n = 15.0, 40
+    t = np.arange(n) / fps
+    truth = np.tile([0.1, 0.0, 2.5], (n, 1))
+    tracker = _tracker(rig, truth[0], 6)
+    tracker.redetect = False
+    tracker.loss_drop = 1e9  # the evidence is never judged low: only verification can help
+    tracker.verify_drop = verify_drop
+    tracker.verify_every_s = 0.5
+    centres, _, _ = rig.project(truth, np.full(n, 0.1))
+    tracker.cues[0] = FlooredPixelCue({i: centres[:, i] for i in range(n)}, sigma_px=6.0)
+    errors = []
+    for i, ti in enumerate(t):
+        if i == 10:
+            tracker.states[:, 0] += 1.0  # every particle now scores the cue's floor
+        est = tracker.step(Frame(i, float(ti), (np.zeros((480, 640, 3), np.uint8),) * 2))
+        errors.append(np.linalg.norm(est.position - truth[i]))
+    if verify_drop >= 0:
+        assert max(errors[13:]) < 0.1, np.round(errors, 2)
+    else:
+        assert min(errors[20:]) > 0.2, "without verification the slid cloud is not found again"
