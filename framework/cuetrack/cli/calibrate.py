@@ -17,6 +17,7 @@ from typing import Any
 
 import numpy as np
 
+from cuetrack.cli.common import cli_entry
 from cuetrack.errors import ConfigError
 
 USAGE = (
@@ -124,6 +125,7 @@ def calibrate(cfg: Any) -> None:
     print(f"calibration: {output}")
 
 
+@cli_entry
 def main(argv: list[str] | None = None) -> None:
     """Entry point of ``cuetrack-calibrate`` (Hydra app on ``conf/calibrate.yaml``)."""
     from cuetrack.calib.config import store_calibrate_schema

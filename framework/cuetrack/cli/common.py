@@ -9,20 +9,53 @@
 
 from __future__ import annotations
 
+import argparse
+import contextlib
 import functools
+import io
+import os
 import sys
-from collections.abc import Callable
-from typing import Any
+from collections.abc import Callable, Iterator
+from typing import Any, ParamSpec, TypeVar
 
 from cuetrack.errors import CuetrackError
 
 CONFIG_MODULE = "cuetrack.conf"
+
+P = ParamSpec("P")
+R = TypeVar("R")
 
 
 def fail(message: str, code: int = 2) -> None:
     """Print a one-line error and exit."""
     print(f"cuetrack: {' '.join(str(message).split())}", file=sys.stderr)
     sys.exit(code)
+
+
+def _exit_on_broken_pipe() -> None:
+    """Exit quietly once the reader of stdout has gone (``cuetrack-track --help | head -1``).
+
+    The Python docs' recipe (library/signal, "Note on SIGPIPE"): point stdout at devnull so the
+    flush at interpreter exit does not fail again, and exit with status 1.
+    """
+    devnull = os.open(os.devnull, os.O_WRONLY)
+    os.dup2(devnull, sys.stdout.fileno())
+    sys.exit(1)
+
+
+def cli_entry(main: Callable[P, R]) -> Callable[P, R]:
+    """Decorate a command's ``main``: a closed stdout pipe ends it quietly (no traceback)."""
+
+    @functools.wraps(main)
+    def entry(*args: P.args, **kwargs: P.kwargs) -> R:
+        try:
+            result = main(*args, **kwargs)
+            sys.stdout.flush()  # a closed pipe shows here, not at interpreter exit
+        except BrokenPipeError:
+            _exit_on_broken_pipe()
+        return result
+
+    return entry
 
 
 def prepare_plugins() -> Any:
@@ -63,29 +96,159 @@ def _combinations(overrides: list[str]) -> list[list[str]]:
     return [job for batch in batches for job in batch] or [[]]
 
 
-def validate_command_line(config_name: str, argv: list[str]) -> None:
-    """Compose the config for every job of the command line; raise CuetrackError on the first bad one."""
-    from hydra import compose, initialize_config_module
+def parse_hydra_args(argv: list[str]) -> argparse.Namespace | None:
+    """``argv`` parsed by Hydra's own argument parser; None if Hydra would refuse it (it says why)."""
+    from hydra._internal.utils import get_args_parser
+
+    try:
+        with contextlib.redirect_stderr(io.StringIO()):
+            return get_args_parser().parse_args(argv)
+    except SystemExit:
+        return None
+
+
+def _search_path(args: argparse.Namespace, task: Callable[..., Any] | None) -> Any:
+    """The config search path Hydra will build for this command line (``-cp``, ``-cd``, plugins).
+
+    The same steps as Hydra's ``_run_hydra``; ``hydra.searchpath`` overrides are applied by
+    ``compose`` itself.
+    """
+    from hydra._internal.utils import (
+        create_automatic_config_search_path,
+        detect_calling_file_or_module_from_task_function,
+    )
+    from hydra.core.config_search_path import SearchPathQuery
+
+    calling_file, calling_module = (None, None)
+    if task is not None:
+        calling_file, calling_module = detect_calling_file_or_module_from_task_function(task)
+    config_path = args.config_path if args.config_path is not None else f"pkg://{CONFIG_MODULE}"
+    search_path = create_automatic_config_search_path(calling_file, calling_module, config_path)
+    if args.config_dir is not None:
+        config_dir = os.path.abspath(args.config_dir)
+        if not os.path.isdir(config_dir):
+            raise CuetrackError(f"--config-dir {args.config_dir}: no such directory")
+        search_path.prepend(
+            provider="command-line",
+            path=f"file://{config_dir}",
+            anchor=SearchPathQuery(provider="schema"),
+        )
+    return search_path
+
+
+def _check_hydra_groups(overrides: list[str]) -> None:
+    """``hydra/<group>=<option>`` overrides name an installed option (a launcher, a sweeper...)."""
     from hydra.core.global_hydra import GlobalHydra
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+
+    loader = GlobalHydra.instance().config_loader()
+    for override in OverridesParser.create().parse_overrides(overrides):
+        group = override.key_or_group
+        if not group.startswith("hydra/") or override.is_delete():
+            continue
+        options = loader.get_group_options(group)
+        wanted = [str(v) for v in override.sweep_string_iterator()] if override.is_sweep_override() else [
+            str(override.value())
+        ]
+        for option in wanted:
+            if option not in options:
+                kind = group.split("/")[-1]
+                hint = " (is its Hydra plugin installed?)" if kind in ("launcher", "sweeper") else ""
+                raise CuetrackError(
+                    f"{override.input_line}: no {kind} '{option}'{hint}; available: "
+                    f"{', '.join(options) or 'none'}"
+                )
+
+
+#: Hydra flags that do not run a job (help, config printing, completion): nothing to check.
+_NO_JOB_FLAGS = ("help", "hydra_help", "cfg", "info", "shell_completion")
+
+
+def validate_command_line(
+    config_name: str, argv: list[str], task: Callable[..., Any] | None = None
+) -> None:
+    """Compose the config for every job of the command line; raise CuetrackError on the first bad one.
+
+    The configs are composed with the search path Hydra will use: the shipped ``cuetrack.conf``,
+    or ``--config-path``, plus ``--config-dir`` and ``hydra.searchpath=[...]``, with
+    ``--config-name``. ``task`` is the task function (Hydra resolves a relative
+    ``--config-path`` from its module).
+    """
+    from hydra import compose
     from hydra.errors import HydraException
     from omegaconf.errors import OmegaConfBaseException
 
-    overrides, multirun = _user_overrides(argv)
-    if any(o.startswith("hydra.") or o.startswith("hydra/") for o in overrides):
-        overrides = [o for o in overrides if not (o.startswith("hydra.") or o.startswith("hydra/"))]
+    args = parse_hydra_args(argv)
+    if args is None or any(getattr(args, flag, None) for flag in _NO_JOB_FLAGS):
+        return  # Hydra reports a malformed command line, or runs no job
+    config_name = args.config_name or config_name
+    # Other hydra.* overrides (run dir, job settings) are Hydra's business; the search path is
+    # needed to find the user's configs.
+    hydra_overrides = [o for o in args.overrides if o.startswith("hydra/")]
+    overrides = [
+        o
+        for o in args.overrides
+        if not (o.startswith("hydra.") or o.startswith("hydra/")) or o.startswith("hydra.searchpath=")
+    ]
     try:
-        jobs = _combinations(overrides) if multirun else [overrides]
+        jobs = _combinations(overrides) if args.multirun else [overrides]
     except (HydraException, OmegaConfBaseException) as exc:
         raise CuetrackError(f"command line: {_first_line(exc)}") from None
+    with command_line_hydra(args, task):
+        try:
+            _check_hydra_groups(hydra_overrides)
+        except (HydraException, OmegaConfBaseException) as exc:
+            raise CuetrackError(f"command line: {_first_line(exc)}") from None
+        for job in jobs:
+            try:
+                cfg = compose(config_name=config_name, overrides=job)
+                check_config(cfg)
+            except (HydraException, OmegaConfBaseException) as exc:
+                raise CuetrackError(f"config: {_first_line(exc)}") from None
+
+
+@contextlib.contextmanager
+def command_line_hydra(
+    args: argparse.Namespace | list[str], task: Callable[..., Any] | None = None
+) -> Iterator[argparse.Namespace]:
+    """Hydra initialised for ``compose`` with the search path the command line gives Hydra.
+
+    Use in place of ``initialize_config_module("cuetrack.conf")`` when checking a command line:
+    ``--config-path``, ``--config-dir`` (and, through ``compose``, ``hydra.searchpath``) count.
+
+    Parameters
+    ----------
+    args : argparse.Namespace or list of str
+        The command line, or Hydra's parse of it (:func:`parse_hydra_args`).
+    task : callable, optional
+        The task function (Hydra resolves a relative ``--config-path`` from its module).
+
+    Yields
+    ------
+    argparse.Namespace
+        Hydra's parse of the command line.
+
+    Raises
+    ------
+    CuetrackError
+        A missing ``--config-dir`` folder, a malformed command line, a search path Hydra refuses.
+    """
+    from hydra._internal.hydra import Hydra
+    from hydra.core.global_hydra import GlobalHydra
+    from hydra.errors import HydraException
+
+    if not isinstance(args, argparse.Namespace):
+        parsed = parse_hydra_args(list(args))
+        if parsed is None:
+            raise CuetrackError(f"command line: cannot parse {' '.join(args)}")
+        args = parsed
     GlobalHydra.instance().clear()
     try:
-        with initialize_config_module(config_module=CONFIG_MODULE, version_base="1.3"):
-            for job in jobs:
-                try:
-                    cfg = compose(config_name=config_name, overrides=job)
-                    check_config(cfg)
-                except (HydraException, OmegaConfBaseException) as exc:
-                    raise CuetrackError(f"config: {_first_line(exc)}") from None
+        try:
+            Hydra.create_main_hydra2(task_name="cuetrack", config_search_path=_search_path(args, task))
+        except HydraException as exc:
+            raise CuetrackError(f"command line: {_first_line(exc)}") from None
+        yield args
     finally:
         GlobalHydra.instance().clear()
 
@@ -137,8 +300,7 @@ def run_hydra_command(config_name: str, task: Callable[[Any], Any], argv: list[s
     argv = sys.argv[1:] if argv is None else argv
     try:
         prepare_plugins()
-        if not any(a in ("--help", "-h", "--hydra-help", "--info", "-i", "--cfg", "-c") for a in argv):
-            validate_command_line(config_name, argv)
+        validate_command_line(config_name, argv, task)
     except CuetrackError as exc:
         fail(str(exc))
 
@@ -151,6 +313,8 @@ def run_hydra_command(config_name: str, task: Callable[[Any], Any], argv: list[s
         except KeyboardInterrupt:
             print("cuetrack: interrupted", file=sys.stderr)
             sys.exit(130)
+        except BrokenPipeError:  # Hydra would report it as a failed job, with a traceback
+            _exit_on_broken_pipe()
 
     main = hydra.main(version_base="1.3", config_path=f"pkg://{CONFIG_MODULE}", config_name=config_name)(
         guarded

@@ -32,6 +32,8 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from cuetrack.cli.common import cli_entry
+
 _INFO_FLAGS = ("--help", "-h", "--hydra-help", "--info", "-i", "--cfg", "-c", "--shell-completion")
 
 
@@ -64,6 +66,7 @@ def evaluate(cfg: Any) -> None:
         sys.exit(130)
 
 
+@cli_entry
 def main(argv: list[str] | None = None) -> None:
     from cuetrack.cli.common import fail, prepare_plugins, run_hydra_command
     from cuetrack.errors import CuetrackError

@@ -13,6 +13,7 @@ from __future__ import annotations
 import sys
 from collections.abc import Sequence
 
+from cuetrack.cli.common import cli_entry
 from cuetrack.errors import CuetrackError
 
 USAGE = (
@@ -97,6 +98,7 @@ def run(argv: Sequence[str]) -> str:
     )
 
 
+@cli_entry
 def main(argv: Sequence[str] | None = None) -> int:
     args = list(sys.argv[1:] if argv is None else argv)
     if not args or args[0] in ("-h", "--help", "help"):

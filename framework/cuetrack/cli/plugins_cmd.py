@@ -5,9 +5,11 @@ from __future__ import annotations
 import argparse
 import sys
 
+from cuetrack.cli.common import cli_entry
 from cuetrack.errors import CuetrackError
 
 
+@cli_entry
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(prog="cuetrack-plugins", description=__doc__)
     parser.add_argument("--kind", help="only components of this kind (cue, tracker, ...)")

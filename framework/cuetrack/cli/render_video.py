@@ -14,6 +14,7 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
+from cuetrack.cli.common import cli_entry
 from cuetrack.errors import ConfigError, CuetrackError
 
 USAGE = "usage: cuetrack-render-video SEQUENCE TRACKS out=FILE.mp4 [max_frames=N] [still=N] [overwrite=true]"
@@ -98,6 +99,7 @@ def run(argv: Sequence[str]) -> str:
     return "\n".join(lines)
 
 
+@cli_entry
 def main(argv: list[str] | None = None) -> None:
     from cuetrack.cli.common import fail
 

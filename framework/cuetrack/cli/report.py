@@ -11,6 +11,7 @@ from __future__ import annotations
 import sys
 from collections.abc import Sequence
 
+from cuetrack.cli.common import cli_entry
 from cuetrack.errors import CuetrackError
 
 USAGE = "usage: cuetrack-report RUN_DIR [columns=KEY,KEY,...] [plots=true|false] [out=DIR]"
@@ -65,6 +66,7 @@ def run(argv: Sequence[str]) -> str:
     return "\n".join(lines)
 
 
+@cli_entry
 def main(argv: list[str] | None = None) -> None:
     from cuetrack.cli.common import fail
 

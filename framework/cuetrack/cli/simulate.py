@@ -13,6 +13,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
+from cuetrack.cli.common import cli_entry
 from cuetrack.sim.schema import store_schemas
 
 # Hydra composes when the decorated main runs: the schema must be in the ConfigStore before.
@@ -39,6 +40,7 @@ def simulate(cfg: Any) -> None:
     )
 
 
+@cli_entry
 def main(argv: list[str] | None = None) -> None:
     """Entry point of ``cuetrack-simulate``."""
     from cuetrack.cli.common import run_hydra_command

@@ -16,6 +16,7 @@ from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
+from cuetrack.cli.common import cli_entry
 from cuetrack.errors import ConfigError
 
 log = logging.getLogger(__name__)
@@ -189,6 +190,7 @@ def _track(cfg: Any) -> None:
     print(f"tracks: {out}")
 
 
+@cli_entry
 def main(argv: list[str] | None = None) -> None:
     from cuetrack.cli.common import run_hydra_command
 

@@ -18,6 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
+from cuetrack.cli.common import cli_entry
 from cuetrack.errors import CuetrackError, DataError
 from cuetrack.vision.skin_model import PAPER_SKIN_THRESHOLD, SkinModel, read_uci_file
 
@@ -147,6 +148,7 @@ def run(args: argparse.Namespace) -> str:
     )
 
 
+@cli_entry
 def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
