@@ -2,9 +2,12 @@
 
 * Plugins are discovered and their schemas stored in Hydra's ConfigStore *before* Hydra composes.
 * The command line is composed once up front (every combination of a ``-m`` sweep), so a typo in
-  a key or a registry name fails in a second with one line, before any job runs.
+  a key or a registry name fails in a second with one line, before any job runs. It composes
+  with the search path Hydra will use (``--config-path``, ``--config-dir``, ``--config-name``,
+  ``hydra.searchpath``), and checks that ``hydra/<group>=<option>`` names an installed option.
 * A :class:`~cuetrack.errors.CuetrackError` (a user's mistake) becomes ``cuetrack: <message>`` on
-  stderr and exit status 2; an interrupt exits 130 after the job has said where its output is.
+  stderr and exit status 2; an interrupt exits 130 after the job has said where its output is;
+  a closed stdout pipe (``--help | head -1``) ends the command quietly (:func:`cli_entry`).
 """
 
 from __future__ import annotations
@@ -161,7 +164,7 @@ def _check_hydra_groups(overrides: list[str]) -> None:
 
 
 #: Hydra flags that do not run a job (help, config printing, completion): nothing to check.
-_NO_JOB_FLAGS = ("help", "hydra_help", "cfg", "info", "shell_completion")
+_NO_JOB_FLAGS = ("help", "hydra_help", "cfg", "info", "shell_completion", "experimental_rerun")
 
 
 def validate_command_line(
