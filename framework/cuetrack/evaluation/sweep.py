@@ -57,13 +57,15 @@ def sweep_jobs(config_name: str, argv: Sequence[str]) -> list[list[str]]:
     CuetrackError
         An unparsable override or a config that does not compose (one line).
     """
-    from hydra import compose, initialize_config_module
+    from hydra import compose
     from hydra._internal.core_plugins.basic_sweeper import BasicSweeper
     from hydra.core.global_hydra import GlobalHydra
     from hydra.core.override_parser.overrides_parser import OverridesParser
     from hydra.errors import HydraException
     from omegaconf import OmegaConf
     from omegaconf.errors import OmegaConfBaseException
+
+    from cuetrack.cli.common import command_line_hydra
 
     overrides, multirun = command_line_overrides(argv)
     parser = OverridesParser.create()
@@ -76,7 +78,7 @@ def sweep_jobs(config_name: str, argv: Sequence[str]) -> list[list[str]]:
     fixed = [o.input_line for o in parsed if not o.is_sweep_override()]
     GlobalHydra.instance().clear()
     try:
-        with initialize_config_module(config_module=CONFIG_MODULE, version_base="1.3"):
+        with command_line_hydra(list(argv)):  # the search path Hydra will use (--config-dir)
             cfg = compose(config_name=config_name, overrides=fixed, return_hydra_config=True)
             params = cfg.hydra.sweeper.get("params", None)
             params = {} if params is None else OmegaConf.to_container(params, resolve=True)
@@ -146,11 +148,12 @@ def prepare_sweep(
     CuetrackError
         The first problem, as one line naming the job's overrides.
     """
-    from hydra import compose, initialize_config_module
+    from hydra import compose
     from hydra.core.global_hydra import GlobalHydra
     from hydra.errors import HydraException
     from omegaconf.errors import OmegaConfBaseException
 
+    from cuetrack.cli.common import command_line_hydra
     from cuetrack.evaluation.job import skip_message
     from cuetrack.evaluation.sources import (
         SequenceSpec,
@@ -165,7 +168,7 @@ def prepare_sweep(
     specs: dict[Any, SequenceSpec] = {}
     GlobalHydra.instance().clear()
     try:
-        with initialize_config_module(config_module=CONFIG_MODULE, version_base="1.3"):
+        with command_line_hydra(list(argv)):  # the search path Hydra will use (--config-dir)
             for job in plan.jobs:
                 where = " ".join(job) or "(no overrides)"
                 try:

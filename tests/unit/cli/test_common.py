@@ -146,3 +146,10 @@ def test_help_into_head_prints_one_line(tmp_path):
     )
     assert proc.returncode == 0 and len(proc.stdout.splitlines()) == 1, proc
     assert "Traceback" not in proc.stderr and "BrokenPipe" not in proc.stderr, proc.stderr
+
+
+def test_eval_sweep_honours_the_config_dir(tmp_path, user_conf):
+    """cuetrack-eval's own up-front sweep check composes with the user's folder too."""
+    proc = _run(tmp_path, "cuetrack-eval", "-m", "--config-dir", str(user_conf), "scenario=stroll,strol")
+    line = _one_line_error(proc, "Could not find 'scenario/strol'")
+    assert "scenario/stroll'" not in line, "stroll comes from the user's folder"
