@@ -24,3 +24,15 @@ def shared_data() -> Path:
     if not SHARED_DATA.is_dir():
         pytest.skip(f"real data not found at {SHARED_DATA} (set CUETRACK_SHARED_DATA)")
     return SHARED_DATA
+
+
+@pytest.fixture(scope="module")
+def skin_model(shared_data):
+    """The shipped skin model (or, before it is built, the same one trained from the UCI data)."""
+    from cuetrack.errors import DataError
+    from cuetrack.vision.skin_model import SkinModel
+
+    try:
+        return SkinModel.default()
+    except DataError:  # the shipped model not built yet: train the same one from the UCI data
+        return SkinModel.from_uci_file(shared_data / "uci_skin_segmentation" / "Skin_NonSkin.txt")

@@ -134,20 +134,20 @@ def environment(runs_dir: Path) -> dict[str, str]:
     return env
 
 
+def run_command(name: str, *args: str, cwd: Path, runs_dir: Path, timeout: float = 300) -> Run:
+    """Run an installed console script in ``cwd`` with its runs folder at ``runs_dir``."""
+    proc = subprocess.run(
+        command(name, *args), capture_output=True, text=True, env=environment(runs_dir), cwd=cwd, timeout=timeout
+    )
+    return Run(proc.returncode, proc.stdout, proc.stderr)
+
+
 @pytest.fixture
 def cli(tmp_path) -> Callable[..., Run]:
     """``cli("cuetrack-track", "sequence=...", ...)``: run an installed console script with its
     runs folder in tmp_path and the working directory tmp_path."""
 
     def run(name: str, *args: str, timeout: float = 300) -> Run:
-        proc = subprocess.run(
-            command(name, *args),
-            capture_output=True,
-            text=True,
-            env=environment(tmp_path / "runs"),
-            cwd=tmp_path,
-            timeout=timeout,
-        )
-        return Run(proc.returncode, proc.stdout, proc.stderr)
+        return run_command(name, *args, cwd=tmp_path, runs_dir=tmp_path / "runs", timeout=timeout)
 
     return run

@@ -15,7 +15,6 @@ All the runs are independent processes, started together when the module's first
 from __future__ import annotations
 
 import json
-import subprocess
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
@@ -24,7 +23,7 @@ import pytest
 
 from cuetrack.io.tracks import read_tracks
 
-from .conftest import Run, command, environment
+from .conftest import Run, run_command
 
 # Small and short: the point is the bytes, not the accuracy.
 TRACKER = ["tracker=particle_filter", "tracker.n_particles=150", "max_frames=5"]
@@ -56,15 +55,7 @@ def runs(tmp_path_factory, face_sequence) -> dict[str, tuple[Path, Run]]:
         work.mkdir()
         if script == "cuetrack-track":
             args = [*args, f"output={work / 'tracks.csv'}"]
-        proc = subprocess.run(
-            command(script, *args),
-            capture_output=True,
-            text=True,
-            env=environment(work / "runs"),
-            cwd=work,
-            timeout=300,
-        )
-        return work, Run(proc.returncode, proc.stdout, proc.stderr)
+        return work, run_command(script, *args, cwd=work, runs_dir=work / "runs")
 
     with ThreadPoolExecutor(max_workers=3) as pool:
         done = dict(zip(jobs, pool.map(run, jobs)))

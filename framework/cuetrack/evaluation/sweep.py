@@ -21,8 +21,6 @@ from cuetrack.errors import ConfigError, CuetrackError
 
 log = logging.getLogger(__name__)
 
-CONFIG_MODULE = "cuetrack.conf"
-
 
 def _first_line(exc: BaseException) -> str:
     lines = [ln.strip() for ln in str(exc).strip().splitlines() if ln.strip()]
@@ -59,7 +57,6 @@ def sweep_jobs(config_name: str, argv: Sequence[str]) -> list[list[str]]:
     """
     from hydra import compose
     from hydra._internal.core_plugins.basic_sweeper import BasicSweeper
-    from hydra.core.global_hydra import GlobalHydra
     from hydra.core.override_parser.overrides_parser import OverridesParser
     from hydra.errors import HydraException
     from omegaconf import OmegaConf
@@ -76,16 +73,14 @@ def sweep_jobs(config_name: str, argv: Sequence[str]) -> list[list[str]]:
     if not multirun:
         return [overrides]
     fixed = [o.input_line for o in parsed if not o.is_sweep_override()]
-    GlobalHydra.instance().clear()
     try:
-        with command_line_hydra(list(argv)):  # the search path Hydra will use (--config-dir)
+        # The search path Hydra will use (--config-dir); it clears Hydra's global state around it.
+        with command_line_hydra(list(argv)):
             cfg = compose(config_name=config_name, overrides=fixed, return_hydra_config=True)
             params = cfg.hydra.sweeper.get("params", None)
             params = {} if params is None else OmegaConf.to_container(params, resolve=True)
     except (HydraException, OmegaConfBaseException) as exc:
         raise CuetrackError(f"config: {_first_line(exc)}") from None
-    finally:
-        GlobalHydra.instance().clear()
     # hydra.sweeper.params.KEY=VALUE on the command line replaces the config's entry
     from cuetrack.cli.common import _user_overrides
 
@@ -149,7 +144,6 @@ def prepare_sweep(
         The first problem, as one line naming the job's overrides.
     """
     from hydra import compose
-    from hydra.core.global_hydra import GlobalHydra
     from hydra.errors import HydraException
     from omegaconf.errors import OmegaConfBaseException
 
@@ -166,23 +160,19 @@ def prepare_sweep(
     registry = default_host().registry
     plan = SweepPlan(jobs=sweep_jobs(config_name, argv))
     specs: dict[Any, SequenceSpec] = {}
-    GlobalHydra.instance().clear()
-    try:
-        with command_line_hydra(list(argv)):  # the search path Hydra will use (--config-dir)
-            for job in plan.jobs:
-                where = " ".join(job) or "(no overrides)"
-                try:
-                    cfg = compose(config_name=config_name, overrides=job)
-                    check_job(cfg, registry)
-                    spec = sequence_spec(cfg)
-                except (HydraException, OmegaConfBaseException) as exc:
-                    raise CuetrackError(f"config: {_first_line(exc)} [job: {where}]") from None
-                except CuetrackError as exc:
-                    raise type(exc)(f"{exc} [job: {where}]") from None
-                key = repr((spec.folder, spec.scenario, spec.scene_seed, spec.n_frames, spec.overrides))
-                specs.setdefault(key, spec)
-    finally:
-        GlobalHydra.instance().clear()
+    with command_line_hydra(list(argv)):  # the search path Hydra will use (--config-dir)
+        for job in plan.jobs:
+            where = " ".join(job) or "(no overrides)"
+            try:
+                cfg = compose(config_name=config_name, overrides=job)
+                check_job(cfg, registry)
+                spec = sequence_spec(cfg)
+            except (HydraException, OmegaConfBaseException) as exc:
+                raise CuetrackError(f"config: {_first_line(exc)} [job: {where}]") from None
+            except CuetrackError as exc:
+                raise type(exc)(f"{exc} [job: {where}]") from None
+            key = repr((spec.folder, spec.scenario, spec.scene_seed, spec.n_frames, spec.overrides))
+            specs.setdefault(key, spec)
 
     for spec in specs.values():
         if spec.is_simulated:

@@ -16,13 +16,15 @@ particle in view) is a low-evidence step: the initialiser runs and restarts the 
 finds the person; otherwise the filter predicts (the likelihood counts with exponent
 ``low_evidence_weight``, velocities decay). After ``loss_time_s`` seconds of low evidence the
 track is lost, or after ``out_of_view_time_s`` when most of the cloud's weight is also outside
-every image (the person walked out of the views: a prediction there cannot be checked). See docs/explanation/design-decisions.md.
+every image (the person walked out of the views: a prediction there cannot be checked). A
+doubtful step (evidence ``verify_drop`` below its level) may move the cloud to a better detection.
+See docs/explanation/design-decisions.md and measured-defaults.md.
 """
 
 from __future__ import annotations
 
 import logging
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from typing import Any
 
 import numpy as np
@@ -94,6 +96,13 @@ class ParticleFilterParams:
     cue_params: Any = None
     motion_params: Any = None
     initialiser_params: Any = None
+
+
+#: Fields of ParticleFilterParams that choose or configure components; every other field is a
+#: setting of ParticleFilterTracker of the same name.
+_COMPONENT_FIELDS = frozenset(
+    {"_name", "resampler", "motion", "initialiser", "cues", "cue_params", "motion_params", "initialiser_params"}
+)
 
 
 def _component_params(params_node: Any, name: str) -> Any:
@@ -224,9 +233,7 @@ class ParticleFilterTracker:
 
     def _weigh_and_estimate(self, frame: Frame, views: ParticleViews, dt: float) -> Estimate:
         assert self.states is not None and self.log_weights is not None
-        log_lik = np.zeros(self.states.shape[0])
-        for cue in self.cues:
-            log_lik += cue.log_likelihood(views, frame)
+        log_lik = self._log_likelihood(views, frame)
         log_w = self.log_weights + log_lik
         log_evidence = log_sum_exp(log_w)
         if not np.isfinite(log_evidence):
@@ -235,10 +242,7 @@ class ParticleFilterTracker:
             self.reset()
             return Estimate.none("lost")
 
-        any_visible = bool(np.any(views.visible))
-        # Weight of the particles some camera can see (prior weights: before this step's cues).
-        in_view = float(np.exp(self.log_weights) @ np.any(views.visible, axis=0))
-        bad = self._is_bad(log_evidence, any_visible)
+        bad = self._is_bad(log_evidence, bool(np.any(views.visible)))
         if not bad and dt > 0 and self._verify_due(frame.timestamp, log_evidence):
             moved = self._verify(frame, log_evidence)
             if moved is not None:
@@ -250,6 +254,8 @@ class ParticleFilterTracker:
                 # The person was found again (elsewhere): a fresh cloud beats a drifting one.
                 views = project_particles(self.rig, self.states, frame)
                 return self._weigh_and_estimate(frame, views, dt=0.0)
+            # Weight of the particles some camera can see (prior weights: before this step's cues).
+            in_view = float(np.exp(self.log_weights) @ np.any(views.visible, axis=0))
             if self._is_lost(frame.timestamp, out_of_view=in_view < 0.5):
                 log.info("frame %d: track lost", frame.index)
                 self.reset()
@@ -284,6 +290,13 @@ class ParticleFilterTracker:
             self.log_weights = np.full(self.states.shape[0], -np.log(self.states.shape[0]))
         return estimate
 
+    def _log_likelihood(self, views: ParticleViews, frame: Frame) -> np.ndarray:
+        """``(N,) float64``: the sum of the cues' log likelihoods (Eqs. 11, 19)."""
+        log_lik = np.zeros(views.states.shape[0])
+        for cue in self.cues:
+            log_lik += cue.log_likelihood(views, frame)
+        return log_lik
+
     def _verify_due(self, t: float, log_evidence: float) -> bool:
         """A doubtful step (evidence below its level by ``verify_drop``), not verified recently."""
         level = self._evidence_level
@@ -307,9 +320,7 @@ class ParticleFilterTracker:
         if init is None:
             return None
         views = project_particles(self.rig, init.states, frame)
-        log_lik = np.zeros(init.states.shape[0])
-        for cue in self.cues:
-            log_lik += cue.log_likelihood(views, frame)
+        log_lik = self._log_likelihood(views, frame)
         init_log_w = init.log_weights - log_sum_exp(init.log_weights)
         if not log_sum_exp(init_log_w + log_lik) > log_evidence + self.verify_margin:
             return None
@@ -403,20 +414,7 @@ def build_particle_filter(params: ParticleFilterParams, context: BuildContext) -
         initialiser=initialiser,
         resampler=resampler,
         rng=context.child("tracker").rng("particles"),
-        n_particles=params.n_particles,
-        resample_below=params.resample_below,
-        loss_drop=params.loss_drop,
-        loss_sigmas=params.loss_sigmas,
-        loss_time_s=params.loss_time_s,
-        out_of_view_time_s=params.out_of_view_time_s,
-        evidence_rate=params.evidence_rate,
-        redetect=params.redetect,
-        velocity_decay_s=params.velocity_decay_s,
-        low_evidence_weight=params.low_evidence_weight,
-        warmup_frames=params.warmup_frames,
-        verify_drop=params.verify_drop,
-        verify_every_s=params.verify_every_s,
-        verify_margin=params.verify_margin,
+        **{f.name: getattr(params, f.name) for f in fields(params) if f.name not in _COMPONENT_FIELDS},
     )
 
 

@@ -262,15 +262,7 @@ class FaceSearch:
 
     def __init__(self, config: FaceSearchConfig, skin_model: Any = None) -> None:
         self.config = config
-        self.detector = FaceDetector(
-            cascade=config.cascade,
-            scale_factor=config.scale_factor,
-            min_neighbors=config.min_neighbors,
-            min_size=config.min_size,
-            max_size=config.max_size,
-            equalise=config.equalise,
-            roi_pad=config.roi_pad,
-        )
+        self.detector = FaceDetector.from_config(config)
         if skin_model is None and config.use_skin_roi:
             skin_model = SkinModel.default()
         self.skin_model = skin_model

@@ -12,7 +12,7 @@ from typing import Any
 
 @dataclass
 class FaceSearchConfig:
-    """Parameters of :class:`FaceSearch` (plugins' params dataclasses repeat these field names).
+    """Parameters of :class:`FaceSearch` (plugins' params dataclasses inherit these fields).
 
     Attributes
     ----------

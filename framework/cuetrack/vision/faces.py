@@ -13,6 +13,7 @@ import cv2
 import numpy as np
 
 from cuetrack.errors import ConfigError
+from cuetrack.vision.face_search_config import FaceSearchConfig
 
 NO_CASCADE_HINT = (
     "opencv-python-headless 5.x has no Haar cascades (no cv2.CascadeClassifier, no cascade files); "
@@ -177,6 +178,22 @@ class FaceDetector:
         self.equalise = bool(equalise)
         self.roi_pad = float(roi_pad)
         self._classifier = _load_cascade(cascade)
+
+    @classmethod
+    def from_config(cls, config: FaceSearchConfig, roi_pad: float | None = None) -> FaceDetector:
+        """The detector a :class:`~cuetrack.vision.face_search_config.FaceSearchConfig` describes.
+
+        ``roi_pad`` overrides the config's (a caller that crops its own regions passes 0).
+        """
+        return cls(
+            cascade=config.cascade,
+            scale_factor=config.scale_factor,
+            min_neighbors=config.min_neighbors,
+            min_size=config.min_size,
+            max_size=config.max_size,
+            equalise=config.equalise,
+            roi_pad=config.roi_pad if roi_pad is None else roi_pad,
+        )
 
     @staticmethod
     def grey(bgr: np.ndarray) -> np.ndarray:

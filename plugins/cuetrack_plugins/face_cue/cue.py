@@ -29,7 +29,7 @@ from cuetrack.interfaces import Frame, ParticleViews, TargetInfo
 from cuetrack.state import POSITION
 from cuetrack.vision.face_search import FaceMatch, match_faces
 from cuetrack.vision.face_search_config import FaceSearchConfig
-from cuetrack.vision.faces import FaceDetector, merge_duplicates
+from cuetrack.vision.faces import FaceDetector
 from cuetrack_plugins.face_cue.params import FaceCueParams
 
 
@@ -77,11 +77,7 @@ class FaceDetectionCue:
         self.rig = rig
         self.params = params
         self.config = FaceSearchConfig.from_params(params)
-        c = self.config
-        self.detector = FaceDetector(
-            cascade=c.cascade, scale_factor=c.scale_factor, min_neighbors=c.min_neighbors,
-            min_size=c.min_size, max_size=c.max_size, equalise=c.equalise, roi_pad=0.0,
-        )  # fmt: skip
+        self.detector = FaceDetector.from_config(self.config, roi_pad=0.0)  # it crops its own region
         self._steps = 0
         self.last_match: FaceMatch | None = None
 
@@ -108,7 +104,7 @@ class FaceDetectionCue:
             max_side = max(min_side + 1, int(np.ceil(diameter * p.size_tolerance)))
             x, y, w, h = roi
             found = self.detector.detect(image[y : y + h, x : x + w], min_size=min_side, max_size=max_side)
-            out.append(merge_duplicates(found + np.array([x, y, 0, 0], dtype=np.int32)))
+            out.append(found + np.array([x, y, 0, 0], dtype=np.int32))  # detect merged duplicates
         return out
 
     def start(self, frame: Frame, views: ParticleViews, target: TargetInfo) -> None:

@@ -12,8 +12,9 @@ class FaceCueParams(FaceSearchConfig):
     """Parameters of the ``face`` cue (``tracker.cue_params.face.*``).
 
     The detection and matching fields are inherited from
-    :class:`cuetrack.vision.face_search_config.FaceSearchConfig`; the search here runs in the
-    region the particle cloud covers, not in skin regions of the whole image.
+    :class:`cuetrack.vision.face_search_config.FaceSearchConfig`. The search here runs in the
+    region the particle cloud covers, at full resolution, so the skin-region fields
+    (``use_skin_roi``, ``skin_*``, ``roi_pad``) and ``max_detect_width`` do not apply.
 
     Attributes
     ----------
@@ -34,7 +35,6 @@ class FaceCueParams(FaceSearchConfig):
         pixels wide, ``r`` the median projected head radius of the cloud.
     """
 
-    use_skin_roi: bool = False
     sigma: float = 0.06
     max_penalty: float = 8.0
     every_frames: int = 1

@@ -6,12 +6,10 @@ import cv2
 import numpy as np
 import pytest
 
-from cuetrack.errors import DataError
 from cuetrack.geometry.camera import Camera
 from cuetrack.geometry.rig import Rig
 from cuetrack.vision.face_paste import FaceTemplate
 from cuetrack.vision.faces import FaceDetector
-from cuetrack.vision.skin_model import SkinModel
 
 
 @pytest.fixture(scope="module")
@@ -34,9 +32,3 @@ def poster_template(shared_data) -> FaceTemplate:
     return FaceTemplate.from_photo(photo, FaceDetector().detect(photo)[0], context=0.4)
 
 
-@pytest.fixture(scope="module")
-def skin_model(shared_data) -> SkinModel:
-    try:
-        return SkinModel.default()
-    except DataError:  # the shipped model not built yet: train the same one from the UCI data
-        return SkinModel.from_uci_file(shared_data / "uci_skin_segmentation" / "Skin_NonSkin.txt")

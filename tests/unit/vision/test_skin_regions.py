@@ -4,21 +4,10 @@ from __future__ import annotations
 
 import cv2
 import numpy as np
-import pytest
 
-from cuetrack.errors import DataError
 from cuetrack.vision.face_paste import FaceTemplate, paste_face, textured_background
 from cuetrack.vision.faces import FaceDetector, box_iou
-from cuetrack.vision.skin_model import SkinModel
 from cuetrack.vision.skin_regions import find_faces, merge_intersecting, skin_regions
-
-
-@pytest.fixture(scope="module")
-def skin_model(shared_data) -> SkinModel:
-    try:
-        return SkinModel.default()
-    except DataError:  # the shipped model not built yet: train the same one from the UCI data
-        return SkinModel.from_uci_file(shared_data / "uci_skin_segmentation" / "Skin_NonSkin.txt")
 
 
 def _mask(shape, *rects):
