@@ -185,7 +185,12 @@ class Initialisation:
 
 @runtime_checkable
 class Initialiser(Protocol):
-    """Finds the person and draws the starting particle set (paper Sec. 6)."""
+    """Finds the person and draws the starting particle set (paper Sec. 6).
+
+    Optional: ``candidates(frame, n_particles, rng, limit) -> list[Initialisation]``, unconfirmed
+    hypotheses (best first) that a tracker may score with its cues to re-acquire a lost person
+    when ``initialise`` finds nothing (see ``tracker.reacquire``).
+    """
 
     def initialise(
         self, frame: Frame, n_particles: int, rng: np.random.Generator

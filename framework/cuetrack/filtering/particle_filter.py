@@ -93,6 +93,15 @@ class ParticleFilterParams:
     """At most one such verification per this many seconds (detection is the costly step)."""
     verify_margin: float = 2.0
     """How much higher (natural log units) the found cloud's evidence must be to replace the track."""
+    reacquire: bool = True
+    """After a loss, while no face is found, score the initialiser's unconfirmed candidates (skin
+    blobs matched across cameras) with the cues and their targets of the lost track; resume
+    tracking from the best if its evidence is within ``reacquire_drop`` of the lost track's
+    running level (a person walking back in from the side shows no frontal face)."""
+    reacquire_drop: float = 3.0
+    """How far (natural log units) below the lost track's evidence level a candidate may score."""
+    reacquire_candidates: int = 4
+    """Most candidates scored per frame."""
     cue_params: Any = None
     motion_params: Any = None
     initialiser_params: Any = None
@@ -147,6 +156,9 @@ class ParticleFilterTracker:
         verify_drop: float = 3.0,
         verify_every_s: float = 0.5,
         verify_margin: float = 2.0,
+        reacquire: bool = True,
+        reacquire_drop: float = 3.0,
+        reacquire_candidates: int = 4,
     ) -> None:
         if n_particles < 1:
             raise ConfigError(f"tracker.n_particles must be >= 1, got {n_particles}")
@@ -174,6 +186,9 @@ class ParticleFilterTracker:
         self.verify_drop = float(verify_drop)
         self.verify_every_s = float(verify_every_s)
         self.verify_margin = float(verify_margin)
+        self.reacquire = bool(reacquire)
+        self.reacquire_drop = float(reacquire_drop)
+        self.reacquire_candidates = int(reacquire_candidates)
         self.reset()
 
     def reset(self) -> None:
@@ -186,6 +201,10 @@ class ParticleFilterTracker:
         self._unseen_since: float | None = None
         self._last_verify = -np.inf
         self._frames_since_start = 0
+        # The running evidence level of the last lost track: its cues' targets still describe
+        # the person, so a candidate scoring near this level is the person again.
+        self._lost_level: float | None = None
+        self._reacquired_from = -np.inf  # the lost level this track was re-acquired against
 
     @property
     def phase(self) -> str:
@@ -199,7 +218,7 @@ class ParticleFilterTracker:
         return self._track(frame)
 
     def _detect(self, frame: Frame) -> Estimate:
-        if not self._start(frame):
+        if not (self._start(frame) or self._reacquire(frame)):
             return Estimate.none("detecting")
         assert self.states is not None
         views = project_particles(self.rig, self.states, frame)
@@ -220,7 +239,41 @@ class ParticleFilterTracker:
         self._bad_since = None
         self._unseen_since = None
         self._frames_since_start = 0
+        self._reacquired_from = -np.inf
         log.info("frame %d: person detected at %s", frame.index, np.round(init.target.position, 3))
+        return True
+
+    def _reacquire(self, frame: Frame) -> bool:
+        """Resume a lost track from the best unconfirmed candidate the cues recognise (or not).
+
+        Used only after a loss: the cues keep their targets (the lost person's shirt), so a
+        candidate is scored by how much it looks like that person; another person or a hand
+        scores far lower. The candidate must reach the lost track's evidence level minus
+        ``reacquire_drop``.
+        """
+        candidates = getattr(self.initialiser, "candidates", None)
+        if not self.reacquire or self._lost_level is None or candidates is None:
+            return False
+        best, best_evidence = None, -np.inf
+        for init in candidates(frame, self.n_particles, self.rng, limit=self.reacquire_candidates):
+            views = project_particles(self.rig, init.states, frame)
+            log_w = init.log_weights - log_sum_exp(init.log_weights)
+            evidence = log_sum_exp(log_w + self._log_likelihood(views, frame))
+            log.debug("frame %d: candidate at %s: evidence %.1f", frame.index, np.round(init.target.position, 3), evidence)
+            if evidence > best_evidence:
+                best, best_evidence = (init, log_w), evidence
+        if best is None or not best_evidence >= self._lost_level - self.reacquire_drop:
+            return False
+        init, log_w = best
+        self.states, self.log_weights = init.states, log_w
+        self._last_time = frame.timestamp
+        self._evidence_level = None
+        self._bad_since = None
+        self._unseen_since = None
+        self._frames_since_start = 0
+        self._reacquired_from = self._lost_level
+        log.info("frame %d: person re-acquired by appearance at %s (evidence %.1f, lost level %.1f)",
+                 frame.index, np.round(init.target.position, 3), best_evidence, self._lost_level)
         return True
 
     def _track(self, frame: Frame) -> Estimate:
@@ -243,6 +296,11 @@ class ParticleFilterTracker:
             return Estimate.none("lost")
 
         bad = self._is_bad(log_evidence, bool(np.any(views.visible)))
+        if self._reacquired_from > -np.inf and dt > 0 and self._start(frame):
+            # A track re-acquired by appearance is provisional: the first face found replaces it
+            # (the appearance may have matched hands or another part of the person).
+            views = project_particles(self.rig, self.states, frame)
+            return self._weigh_and_estimate(frame, views, dt=0.0)
         if not bad and dt > 0 and self._verify_due(frame.timestamp, log_evidence):
             moved = self._verify(frame, log_evidence)
             if moved is not None:
@@ -258,7 +316,11 @@ class ParticleFilterTracker:
             in_view = float(np.exp(self.log_weights) @ np.any(views.visible, axis=0))
             if self._is_lost(frame.timestamp, out_of_view=in_view < 0.5):
                 log.info("frame %d: track lost", frame.index)
+                # A re-acquired track that is lost again keeps the standard of the one before.
+                level = self._evidence_level if self._evidence_level is not None else -np.inf
+                lost_level = max(level, self._reacquired_from)
                 self.reset()
+                self._lost_level = lost_level if np.isfinite(lost_level) else None
                 return Estimate.none("lost")
             # Occluded or looking away: the cues may describe something else now (an occluder,
             # the back of the head). Follow them only as far as ``low_evidence_weight`` says,

@@ -28,7 +28,7 @@ from cuetrack.interfaces import Frame
 from cuetrack.vision.face_search_config import FaceSearchConfig
 from cuetrack.vision.faces import FaceDetector
 from cuetrack.vision.skin_model import SkinModel, frame_skin_probability
-from cuetrack.vision.skin_regions import faces_in_skin
+from cuetrack.vision.skin_regions import faces_in_skin, skin_regions
 
 
 @dataclass
@@ -109,34 +109,41 @@ def normalised_widths(camera: Camera, boxes: np.ndarray) -> np.ndarray:
     return np.linalg.norm(ends[k:] - ends[:k], axis=1)
 
 
-def match_faces(
-    rig: Rig,
-    boxes: list[np.ndarray | None],
-    config: FaceSearchConfig,
-    prior: np.ndarray | None = None,
-    prior_cov: np.ndarray | None = None,
-) -> FaceMatch | None:
-    """Choose one face box per camera and triangulate (paper Sec. 6, step 5).
+@dataclass
+class _Combinations:
+    """Every geometrically valid combination of one box per camera, as arrays over ``M``."""
 
-    Every combination of one box per camera (rigs of 3+ cameras: or no box, with at least two
-    views) is triangulated at once (vectorised over combinations) and checked as described in the
-    module docstring.
+    per_cam: list[np.ndarray]  # (K_c, 4) int32 boxes per camera
+    combos: np.ndarray  # (M, C) int64 box index per camera, -1 where unused
+    used: np.ndarray  # (C, M) bool
+    face_point: np.ndarray  # (M, 3)
+    position: np.ndarray  # (M, 3) head centres
+    radius: np.ndarray  # (M,)
+    rel: np.ndarray  # (C, M) reprojection errors in face widths
+    metric_width: np.ndarray  # (C, M)
+    directions: np.ndarray  # (C, M, 3), NaN where unused
+    geometric_cost: np.ndarray  # (M,)
 
-    Parameters
-    ----------
-    rig : Rig
-    boxes : list of ((K_c, 4) int or None), one per camera
-    config : FaceSearchConfig
-    prior : (3,) float64, optional
-        A predicted head centre (tracking): the valid match closest to it wins instead of the
-        geometrically best one.
-    prior_cov : (3, 3) float64, optional
-        Covariance of ``prior``; "closest" is then the Mahalanobis distance.
+    def match(self, m: int, cost: float) -> FaceMatch:
+        """Combination ``m`` as a :class:`FaceMatch`."""
+        C = self.combos.shape[1]
+        used = self.used[:, m]
+        return FaceMatch(
+            position=self.position[m].copy(),
+            face_point=self.face_point[m].copy(),
+            radius=float(self.radius[m]),
+            boxes=[self.per_cam[c][self.combos[m, c]].copy() if used[c] else None for c in range(C)],
+            rel_errors=np.where(used, self.rel[:, m], np.nan),
+            face_widths=np.where(used, self.metric_width[:, m], np.nan),
+            directions=self.directions[:, m].copy(),
+            cost=float(cost),
+        )
 
-    Returns
-    -------
-    FaceMatch or None when no combination passes the checks.
-    """
+
+def _valid_combinations(
+    rig: Rig, boxes: list[np.ndarray | None], config: FaceSearchConfig
+) -> _Combinations | None:
+    """Triangulate every combination of boxes at once and keep the consistent ones (or None)."""
     C = rig.n_cameras
     if len(boxes) != C:
         raise ValueError(f"match_faces: {len(boxes)} box lists for a rig of {C} cameras")
@@ -219,6 +226,45 @@ def match_faces(
         position = face_point + radius[:, None] * mean_dir
 
     geometric_cost = np.nanmean(np.where(used_t, rel, np.nan), axis=0) + np.log(ratio)
+    return _Combinations(
+        per_cam=per_cam, combos=combos, used=used_t, face_point=face_point, position=position,
+        radius=radius, rel=rel, metric_width=metric_width, directions=directions,
+        geometric_cost=geometric_cost,
+    )  # fmt: skip
+
+
+def match_faces(
+    rig: Rig,
+    boxes: list[np.ndarray | None],
+    config: FaceSearchConfig,
+    prior: np.ndarray | None = None,
+    prior_cov: np.ndarray | None = None,
+) -> FaceMatch | None:
+    """Choose one face box per camera and triangulate (paper Sec. 6, step 5).
+
+    Every combination of one box per camera (rigs of 3+ cameras: or no box, with at least two
+    views) is triangulated at once (vectorised over combinations) and checked as described in the
+    module docstring.
+
+    Parameters
+    ----------
+    rig : Rig
+    boxes : list of ((K_c, 4) int or None), one per camera
+    config : FaceSearchConfig
+    prior : (3,) float64, optional
+        A predicted head centre (tracking): the valid match closest to it wins instead of the
+        geometrically best one.
+    prior_cov : (3, 3) float64, optional
+        Covariance of ``prior``; "closest" is then the Mahalanobis distance.
+
+    Returns
+    -------
+    FaceMatch or None when no combination passes the checks.
+    """
+    valid = _valid_combinations(rig, boxes, config)
+    if valid is None:
+        return None
+    position = valid.position
     if prior is not None:
         diff = position - np.asarray(prior, dtype=np.float64).reshape(1, 3)
         if prior_cov is not None:
@@ -226,28 +272,38 @@ def match_faces(
         else:
             cost = np.einsum("mi,mi->m", diff, diff)
     else:
-        cost = geometric_cost
+        cost = valid.geometric_cost
     best = int(np.argmin(cost))
     # Rigs of 3+ cameras: a 2-view subset of a good 3-view match is nearly as good; take the
     # match with the most views among those of the same face.
     same = np.linalg.norm(position - position[best], axis=1) <= config.same_face_distance
-    n_views = used_t.sum(axis=0)
+    n_views = valid.used.sum(axis=0)
     candidates = np.flatnonzero(same & (n_views == n_views[same].max()))
     best = int(candidates[np.argmin(cost[candidates])])
+    return valid.match(best, cost[best])
 
-    chosen_boxes: list[np.ndarray | None] = [
-        per_cam[c][combos[best, c]].copy() if combos[best, c] >= 0 else None for c in range(C)
-    ]
-    return FaceMatch(
-        position=position[best].copy(),
-        face_point=face_point[best].copy(),
-        radius=float(radius[best]),
-        boxes=chosen_boxes,
-        rel_errors=np.where(used_t[:, best], rel[:, best], np.nan),
-        face_widths=np.where(used_t[:, best], metric_width[:, best], np.nan),
-        directions=directions[:, best].copy(),
-        cost=float(cost[best]),
-    )
+
+def match_candidates(
+    rig: Rig, boxes: list[np.ndarray | None], config: FaceSearchConfig, limit: int
+) -> list[FaceMatch]:
+    """Up to ``limit`` geometrically valid matches of distinct places, best (lowest cost) first.
+
+    Matches within ``config.same_face_distance`` of a better one are left out (a 2-view subset of
+    a 3-view match, or two boxes of one blob).
+    """
+    valid = _valid_combinations(rig, boxes, config)
+    if valid is None:
+        return []
+    n_views = valid.used.sum(axis=0)
+    # More views first, then the geometric cost.
+    order = np.lexsort((valid.geometric_cost, -n_views))
+    kept: list[int] = []
+    for m in order:
+        if len(kept) >= limit:
+            break
+        if all(np.linalg.norm(valid.position[m] - valid.position[k]) > config.same_face_distance for k in kept):
+            kept.append(int(m))
+    return [valid.match(m, valid.geometric_cost[m]) for m in kept]
 
 
 class FaceSearch:
@@ -308,6 +364,31 @@ class FaceSearch:
                 return self.boxes_in(image, mask)
 
             out.append(frame.cache.get((*self._cache_key, cam), compute))
+        return out
+
+    def skin_boxes(self, frame: Frame) -> list[np.ndarray | None]:
+        """Skin-region boxes per camera (Sec. 6 steps 1-3, without the face detector); cached.
+
+        The candidates of a person whose face the detector does not find (seen from the side):
+        the head's skin blob is among them, next to hands and arms.
+        """
+        c = self.config
+        skin_model = self.skin_model if self.skin_model is not None else SkinModel.default()
+        out: list[np.ndarray | None] = []
+        for cam, image in enumerate(frame.images):
+            if image is None:
+                out.append(None)
+                continue
+
+            def compute(cam: int = cam, image: np.ndarray = image) -> np.ndarray:
+                if hasattr(skin_model, "probability_image_hsv"):
+                    mask = frame_skin_probability(frame, cam, skin_model) >= c.skin_threshold
+                else:
+                    mask = skin_model.skin_mask(image, threshold=c.skin_threshold)
+                return skin_regions(mask, min_area=c.skin_min_area, pad=c.skin_pad)
+
+            key = ("skin_boxes", c.skin_threshold, c.skin_min_area, c.skin_pad, id(skin_model), cam)
+            out.append(frame.cache.get(key, compute))
         return out
 
     def find(

@@ -15,7 +15,7 @@ from cuetrack.errors import ConfigError
 from cuetrack.geometry.rig import Rig
 from cuetrack.interfaces import Frame, Initialisation, TargetInfo
 from cuetrack.state import POSITION, make_states
-from cuetrack.vision.face_search import FaceMatch, FaceSearch, FaceSearchConfig
+from cuetrack.vision.face_search import FaceMatch, FaceSearch, FaceSearchConfig, match_candidates
 from cuetrack_plugins.face_detection.params import FaceDetectionParams
 
 
@@ -61,6 +61,15 @@ def draw_particles(
     return states, log_weights
 
 
+def inside_border(boxes: np.ndarray, width: int, height: int, margin: int = 2) -> np.ndarray:
+    """The boxes ``(K, 4)`` ``x, y, w, h`` not touching the image border: a blob cut by the
+    border has its centre in the wrong place, and triangulating it gives a wrong depth."""
+    boxes = np.asarray(boxes).reshape(-1, 4)
+    x, y, w, h = boxes.T
+    keep = (x >= margin) & (y >= margin) & (x + w <= width - margin) & (y + h <= height - margin)
+    return boxes[keep]
+
+
 class FaceDetectionInitialiser:
     """Finds the one visible person by face detection and triangulation; draws the particles.
 
@@ -99,16 +108,41 @@ class FaceDetectionInitialiser:
         match = self.detect(frame)
         if match is None:
             return None
+        return self._draw(match, n_particles, rng)
+
+    def candidates(
+        self, frame: Frame, n_particles: int, rng: np.random.Generator, limit: int = 4
+    ) -> list[Initialisation]:
+        """Unconfirmed hypotheses: skin blobs matched across cameras, best geometry first.
+
+        No face detector confirms them (a person seen from the side has no frontal face), so
+        they are only worth what a tracker's cues, with the targets of an earlier track, say of
+        them: the particle filter uses them to re-acquire a lost person (``tracker.reacquire``).
+        """
+        boxes = [None if b is None else inside_border(b, image.shape[1], image.shape[0])
+                 for b, image in zip(self.search.skin_boxes(frame), frame.images)]
+        matches = match_candidates(self.rig, boxes, self.search.config, limit)
+        spread = self.params.candidate_position_std
+        return [self._draw(m, n_particles, rng, spread) for m in matches]
+
+    def _draw(
+        self, match: FaceMatch, n_particles: int, rng: np.random.Generator, position_std: float | None = None
+    ) -> Initialisation:
+        """Particles around a match, and the match's boxes.
+
+        ``position_std`` (default: the params') is the particles' spread and their weights'
+        ``sigma`` (Eq. 24), so a wider candidate cloud is not re-concentrated by its weights.
+        """
         p = self.params
         states, log_weights = draw_particles(
             match.position,
             match.radius,
             n_particles,
             rng,
-            p.position_std,
+            p.position_std if position_std is None else position_std,
             p.velocity_std,
             p.radius_std,
-            p.weight_std,
+            p.weight_std if position_std is None else position_std,
         )
         target = TargetInfo(
             position=match.position.copy(),

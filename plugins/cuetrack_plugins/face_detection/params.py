@@ -23,9 +23,14 @@ class FaceDetectionParams(FaceSearchConfig):
     weight_std : float
         ``sigma`` of Eq. 24 (metres): log weight ``log N(d; 0, sigma^2)`` of a particle at distance
         ``d`` from ``x_f``.
+    candidate_position_std : float
+        Position spread (m) of the particles around an unconfirmed candidate (a skin blob matched
+        across cameras, see ``candidates``): a blob's centre is a rougher measurement of the head
+        than a face box (neck, the side of the face, a blob cut by the image border).
     """
 
     position_std: float = 0.05
     velocity_std: float = 0.1
     radius_std: float = 0.01
     weight_std: float = 0.05
+    candidate_position_std: float = 0.15

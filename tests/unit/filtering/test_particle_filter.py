@@ -235,3 +235,60 @@ def test_verification_moves_a_slid_cloud_back_to_the_detection(verify_drop, rng)
         assert max(errors[13:]) < 0.1, np.round(errors, 2)
     else:
         assert min(errors[20:]) > 0.2, "without verification the slid cloud is not found again"
+
+
+class CandidatesOnly:
+    """Finds the face on frame 0 only; later offers unconfirmed candidates: a decoy and the truth."""
+
+    def __init__(self, truth, decoy, offer_truth=True):
+        self.truth, self.decoy, self.offer_truth = truth, np.asarray(decoy, dtype=float), offer_truth
+
+    def _cloud(self, centre, n, rng):
+        pos = centre + rng.normal(0, 0.05, (n, 3))
+        return Initialisation(make_states(pos, None, 0.1), np.zeros(n), TargetInfo(centre, 0.1, [None, None]))
+
+    def initialise(self, frame, n, rng):
+        return self._cloud(self.truth[0], n, rng) if frame.index == 0 else None
+
+    def candidates(self, frame, n, rng, limit=4):
+        out = [self._cloud(self.decoy, n, rng)]
+        if self.offer_truth:
+            out.append(self._cloud(self.truth[frame.index], n, rng))
+        return out[:limit]
+
+
+def _leave_and_return(offer_truth: bool, reacquire: bool = True):
+    """Stands 1 s, walks out to the right and back in (0.7 m/s); the states and errors per frame."""
+    rig = _rig()
+    fps, n = 15.0, 165
+    t = np.arange(n) / fps
+    x = np.interp(t, [0.0, 1.0, 4.5, 6.0, 9.5, 11.0], [0.0, 0.0, 2.5, 2.5, 0.0, 0.0])
+    truth = np.stack([x, np.zeros(n), np.full(n, 2.5)], axis=1)
+    tracker = _tracker(rig, truth[0], 3)
+    tracker.initialiser = CandidatesOnly(truth, decoy=[-0.8, 0.3, 3.5], offer_truth=offer_truth)
+    tracker.reacquire = reacquire
+    tracker.verify_drop = -1.0
+    centres, _, visible = rig.project(truth, np.full(n, 0.1))
+    tracker.cues[0] = FlooredPixelCue({i: centres[:, i] for i in range(n)}, sigma_px=6.0)
+    est = [tracker.step(Frame(i, float(ti), (np.zeros((480, 640, 3), np.uint8),) * 2)) for i, ti in enumerate(t)]
+    errors = np.array([np.linalg.norm(e.position - g) if e.position is not None else np.nan for e, g in zip(est, truth)])
+    return [e.state for e in est], errors, visible.all(axis=0)
+
+
+def test_a_lost_person_is_reacquired_from_the_candidate_the_cues_recognise():
+    states, errors, visible = _leave_and_return(offer_truth=True)
+    lost_at = states.index("lost")
+    back = lost_at + int(np.flatnonzero(visible[lost_at:])[0])  # first frame in view again
+    # Detecting while out of view (the decoy scores the cue's floor: refused), then tracking again
+    # as the person comes back into view, at the person, not at the decoy.
+    again = lost_at + 1 + states[lost_at + 1 :].index("tracking")
+    assert all(s == "detecting" for s in states[lost_at + 1 : again])
+    assert back - 2 <= again <= back + 1, (again, back)
+    assert errors[again] < 0.1 and np.mean(errors[again:]) < 0.1, np.round(errors[again:], 2)
+
+
+@pytest.mark.parametrize("offer_truth, reacquire", [(False, True), (True, False)])
+def test_no_reacquisition_from_a_decoy_or_when_switched_off(offer_truth, reacquire):
+    states, _, _ = _leave_and_return(offer_truth=offer_truth, reacquire=reacquire)
+    lost_at = states.index("lost")
+    assert all(s == "detecting" for s in states[lost_at + 1 :])

@@ -13,6 +13,7 @@ from cuetrack.vision.face_paste import face_point_of_head
 from cuetrack.vision.face_search import (
     FaceSearchConfig,
     box_centres,
+    match_candidates,
     match_faces,
     normalised_widths,
 )
@@ -157,3 +158,18 @@ def test_normalised_widths_undo_lens_distortion():
     np.testing.assert_allclose(normalised_widths(lens, box), [0.2], rtol=0.02)
     plain = Camera(K, np.zeros(5), 640, 480)
     np.testing.assert_allclose(normalised_widths(plain, np.array([[10, 10, 50, 50]])), [0.1])
+
+
+def test_candidates_are_every_consistent_place_best_first(stereo):
+    other = np.array([-0.4, 0.0, 2.0])
+    a, b = _boxes(stereo, HEAD), _boxes(stereo, other)
+    boxes = [np.vstack([a[0], b[0]]), np.vstack([b[1], a[1]])]
+    config = FaceSearchConfig()
+    found = match_candidates(stereo, boxes, config, limit=4)
+    # Two people; the two cross pairings are inconsistent (wrong size or off the epipolar line).
+    assert len(found) == 2
+    near = [[np.linalg.norm(m.position - person) < 0.03 for m in found] for person in (HEAD, other)]
+    assert sorted(map(sorted, near)) == [[False, True], [False, True]] and near[0] != near[1]
+    assert found[0].cost <= found[1].cost
+    assert len(match_candidates(stereo, boxes, config, limit=1)) == 1
+    assert match_candidates(stereo, [a[0], None], config, limit=4) == []

@@ -14,6 +14,7 @@ from cuetrack.vision.face_paste import paste_face, render_head_views, textured_b
 from cuetrack_plugins.face_detection.initialiser import (
     FaceDetectionInitialiser,
     draw_particles,
+    inside_border,
 )
 from cuetrack_plugins.face_detection.params import FaceDetectionParams
 
@@ -113,3 +114,25 @@ def test_particles_follow_eqs_23_and_24(rng):
     assert np.all(states[:, 6] > 0)
     again, _ = draw_particles(x_f, 0.1, 5, np.random.default_rng(1), 0.05, 0.2, 0.01, 0.04)
     np.testing.assert_array_equal(again, draw_particles(x_f, 0.1, 5, np.random.default_rng(1), 0.05, 0.2, 0.01, 0.04)[0])
+
+
+def test_candidates_offer_the_head_the_detector_misses(stereo_rig, face_template, skin_model, rng):
+    import cv2
+
+    views = render_head_views(stereo_rig, face_template, HEAD, RADIUS, _backgrounds(stereo_rig))
+    # Blurred beyond Viola-Jones (as a face seen from the side is): no face, the skin blob stays.
+    blurred = [cv2.GaussianBlur(v, (0, 0), 8) for v in views]
+    init = FaceDetectionInitialiser(stereo_rig, FaceDetectionParams(), skin_model=skin_model)
+    assert init.initialise(_frame(blurred), 50, rng) is None
+    candidates = init.candidates(_frame(blurred), 2000, rng, limit=3)
+    assert 1 <= len(candidates) <= 3
+    # A blob centre is a rougher measurement than a face box (hence the wider candidate cloud).
+    assert min(np.linalg.norm(c.target.position - HEAD) for c in candidates) < 0.08
+    spread = candidates[0].states[:, :3].std(axis=0)
+    np.testing.assert_allclose(spread, FaceDetectionParams().candidate_position_std, rtol=0.1)
+    assert init.candidates(_frame(_backgrounds(stereo_rig)), 50, rng) == []
+
+
+def test_blobs_cut_by_the_image_border_are_no_candidates():
+    boxes = np.array([[0, 100, 30, 30], [100, 100, 30, 30], [610, 5, 30, 30], [600, 440, 30, 30]])
+    np.testing.assert_array_equal(inside_border(boxes, 640, 480), boxes[[1, 3]])
