@@ -83,7 +83,10 @@ def test_the_person_is_found_again_soon_after_coming_back(run):
     back = lost + int(np.argmax(in_view[lost:]))  # the head enters a view again
     found = lost + states[lost:].index("tracking")
     assert found >= back
-    assert (found - back) / FPS < 2.0, (back, found)  # the face turns towards the cameras first
+    # The person walks back in sideways (no frontal face yet): re-acquired by appearance (the
+    # lost track's shirt and skin) within a few frames of being in both views, not seconds later
+    # when the face turns to the cameras.
+    assert (found - back) / FPS < 0.6, (back, found)
     truth = source.groundtruth.xyz
     error = np.linalg.norm(np.column_stack([tracks[k] for k in "xyz"])[found:] - truth[found:], axis=1)
     assert np.all(error < 0.10), error.round(3)

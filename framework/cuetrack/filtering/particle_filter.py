@@ -85,7 +85,7 @@ class ParticleFilterParams:
     """While the evidence is low, the likelihood counts with this exponent (1: fully; 0: predict only)."""
     warmup_frames: int = 5
     """Frames after a (re)start that set the evidence's running level; never judged low."""
-    verify_drop: float = 3.0
+    verify_drop: float = 2.0
     """A step whose evidence is this far (natural log units) below its running level, but not low
     enough to be judged low, runs the initialiser: the cloud moves to what it finds if the cues
     (with their current targets) prefer that by ``verify_margin``. Negative: never."""
@@ -153,7 +153,7 @@ class ParticleFilterTracker:
         velocity_decay_s: float = 0.5,
         low_evidence_weight: float = 0.0,
         warmup_frames: int = 5,
-        verify_drop: float = 3.0,
+        verify_drop: float = 2.0,
         verify_every_s: float = 0.5,
         verify_margin: float = 2.0,
         reacquire: bool = True,

@@ -44,6 +44,9 @@ class SkinColourCue:
         Probability floor (> 0).
     weight : float
         Exponent on the likelihood.
+    face_drop : float
+        The sampled disk's centre lies this many projected head radii below the projected head
+        centre (0: at it).
     """
 
     name = "skin"
@@ -56,12 +59,14 @@ class SkinColourCue:
         disk_scale: float = 0.6,
         floor: float = 1e-4,
         weight: float = 1.0,
+        face_drop: float = 0.0,
     ) -> None:
         self.model = model
         self.mode = mode
         self.floor = float(floor)
         self.weight = float(weight)
         self.disk_scale = float(disk_scale)
+        self.face_drop = float(face_drop)
         self.pattern = unit_disk_pattern(disk_samples if mode == "disk" else 1)
         # q_skin of every raw (H, S) byte pair, indexed by (H << 8) | S (the model's public lookup).
         keys = np.arange(65536)
@@ -88,6 +93,9 @@ class SkinColourCue:
         if not isinstance(hsv, LazyImage):
             image = np.ascontiguousarray(hsv, dtype=np.uint8)
             hsv = LazyImage(image.shape[:2], 3, np.uint8, lambda y0, y1, x0, x1, out: image[y0:y1, x0:x1])
+        if self.face_drop:
+            # The face is the lower part of the head (hair above): sample it there.
+            centres = centres + np.stack([np.zeros_like(radii), self.face_drop * radii], axis=1)
         return disk_table_mean(hsv, centres, radii * self.disk_scale, self.pattern, self.table)
 
     def per_camera_log_likelihood(self, views: ParticleViews, frame: Frame) -> tuple[np.ndarray, np.ndarray]:
@@ -131,6 +139,8 @@ def validate(params: SkinCueParams, where: str = "skin") -> None:
         raise ConfigError(f"{where}.floor = {params.floor!r}: must be in (0, 1)")
     if not (math.isfinite(params.weight) and params.weight >= 0.0):
         raise ConfigError(f"{where}.weight = {params.weight!r}: must be finite and >= 0")
+    if not (math.isfinite(params.face_drop) and -1.0 <= params.face_drop <= 1.0):
+        raise ConfigError(f"{where}.face_drop = {params.face_drop!r}: must be in [-1, 1] (head radii)")
 
 
 def build_skin_cue(params: SkinCueParams, context: object = None) -> SkinColourCue:
@@ -144,4 +154,5 @@ def build_skin_cue(params: SkinCueParams, context: object = None) -> SkinColourC
         disk_scale=params.disk_scale,
         floor=params.floor,
         weight=params.weight,
+        face_drop=params.face_drop,
     )

@@ -19,6 +19,11 @@ class SkinCueParams:
     disk_scale: float = 0.6
     """Radius of the sampled disk as a fraction of the projected head radius: below 1 the samples
     stay on the face rather than hair and background at the head's outline."""
+    face_drop: float = 0.0
+    """Centre of the sampled disk below the projected head centre, in projected head radii: the
+    face is the lower part of a head (hair above it). Measured, not the default: it removes the
+    rendered heads' 2-3 cm height bias but was worse on the real recording
+    (docs/explanation/measured-defaults.md, section 7)."""
     floor: float = 1e-4
     """Probability floor, so that log never sees 0 (the sum-1 histogram's uniform density is
     1/960 = 0.001); also the value of particles a camera cannot see."""

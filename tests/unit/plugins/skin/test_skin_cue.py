@@ -53,7 +53,8 @@ def test_unknown_mode_names_key_and_value(host):
 
 
 @pytest.mark.parametrize(
-    "field, value", [("disk_samples", 0), ("floor", 0.0), ("weight", -1.0), ("disk_scale", 0.0)]
+    "field, value",
+    [("disk_samples", 0), ("floor", 0.0), ("weight", -1.0), ("disk_scale", 0.0), ("face_drop", 2.0)],
 )
 def test_bad_values_are_config_errors(field, value):
     with pytest.raises(ConfigError, match=field):
@@ -98,6 +99,19 @@ def test_centre_mode_is_the_pixel_at_the_projected_centre(rng):
     prob = cue.model.probability_image(image)
     expected = np.log(np.maximum([prob[21, 10], prob[0, 0], prob[39, 49]], 1e-6))
     np.testing.assert_allclose(ll, expected, rtol=1e-6)
+
+
+def test_face_drop_samples_below_the_projected_centre(rng):
+    image = rng.integers(0, 256, (60, 60, 3), dtype=np.uint8)
+    radii = np.full((1, 5), 10.0)
+    centres = rng.uniform(15, 35, (1, 5, 2))
+    frame = Frame(0, 0.0, (image,))
+    dropped = build_skin_cue(SkinCueParams(face_drop=0.5)).log_likelihood(views_at(centres, radii), frame)
+    # The same as sampling half a projected radius (5 px) lower without the drop.
+    lower = centres + np.array([0.0, 5.0])
+    plain = build_skin_cue(SkinCueParams()).log_likelihood(views_at(lower, radii), frame)
+    np.testing.assert_allclose(dropped, plain)
+    assert not np.allclose(dropped, build_skin_cue(SkinCueParams()).log_likelihood(views_at(centres, radii), frame))
 
 
 def test_weight_scales_the_log_likelihood(rng):
