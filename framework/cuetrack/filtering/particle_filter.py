@@ -51,21 +51,12 @@ MIN_DT = 1e-3
 
 
 @dataclass
-class ParticleFilterParams:
-    """Config of the ``particle_filter`` tracker (``tracker.*``).
+class ParticleFilterSettings:
+    """The particle filter's own settings (every ``tracker.*`` key but the components)."""
 
-    Components are chosen by registry name; their parameters live under
-    ``cue_params.<name>``, ``motion_params.<name>``, ``initialiser_params.<name>``.
-    """
-
-    _name: str = "particle_filter"
     n_particles: int = 400
     resample_below: float = 0.25
     """Resample when N_eff (Eq. 6) falls below this fraction of n_particles (paper: 100 of 400)."""
-    resampler: str = "systematic"
-    motion: str = "constant_velocity"
-    initialiser: str = "face_detection"
-    cues: list[str] = field(default_factory=lambda: ["skin", "body", "stereo"])
     loss_drop: float = 6.0
     """Least drop (natural log units) of the step's log evidence below its running level that is low."""
     loss_sigmas: float = 4.0
@@ -102,16 +93,25 @@ class ParticleFilterParams:
     """How far (natural log units) below the lost track's evidence level a candidate may score."""
     reacquire_candidates: int = 4
     """Most candidates scored per frame."""
+
+
+@dataclass
+class ParticleFilterParams(ParticleFilterSettings):
+    """Config of the ``particle_filter`` tracker (``tracker.*``).
+
+    Components are chosen by registry name; their parameters live under
+    ``cue_params.<name>``, ``motion_params.<name>``, ``initialiser_params.<name>``. Every other
+    field is a :class:`ParticleFilterSettings` field.
+    """
+
+    _name: str = "particle_filter"
+    resampler: str = "systematic"
+    motion: str = "constant_velocity"
+    initialiser: str = "face_detection"
+    cues: list[str] = field(default_factory=lambda: ["skin", "body", "stereo"])
     cue_params: Any = None
     motion_params: Any = None
     initialiser_params: Any = None
-
-
-#: Fields of ParticleFilterParams that choose or configure components; every other field is a
-#: setting of ParticleFilterTracker of the same name.
-_COMPONENT_FIELDS = frozenset(
-    {"_name", "resampler", "motion", "initialiser", "cues", "cue_params", "motion_params", "initialiser_params"}
-)
 
 
 def _component_params(params_node: Any, name: str) -> Any:
@@ -142,53 +142,30 @@ class ParticleFilterTracker:
         initialiser: Initialiser,
         resampler: Resampler,
         rng: np.random.Generator,
-        n_particles: int = 400,
-        resample_below: float = 0.25,
-        loss_drop: float = 6.0,
-        loss_sigmas: float = 4.0,
-        loss_time_s: float = 1.5,
-        out_of_view_time_s: float = 0.4,
-        evidence_rate: float = 0.05,
-        redetect: bool = True,
-        velocity_decay_s: float = 0.5,
-        low_evidence_weight: float = 0.0,
-        warmup_frames: int = 5,
-        verify_drop: float = 2.0,
-        verify_every_s: float = 0.5,
-        verify_margin: float = 2.0,
-        reacquire: bool = True,
-        reacquire_drop: float = 3.0,
-        reacquire_candidates: int = 4,
+        **settings: Any,
     ) -> None:
-        if n_particles < 1:
-            raise ConfigError(f"tracker.n_particles must be >= 1, got {n_particles}")
+        """``settings``: fields of :class:`ParticleFilterSettings` (its defaults for the rest),
+        kept as attributes of the same names."""
+        try:
+            given = ParticleFilterSettings(**settings)
+        except TypeError as exc:
+            raise ConfigError(f"particle filter: {exc}") from None
+        if given.n_particles < 1:
+            raise ConfigError(f"tracker.n_particles must be >= 1, got {given.n_particles}")
         if not cues:
             raise ConfigError("tracker.cues is empty: a particle filter needs at least one cue")
+        if not 0.0 <= given.resample_below <= 1.0:
+            raise ConfigError(f"tracker.resample_below must be in [0, 1], got {given.resample_below}")
         self.rig = rig
         self.motion = motion
         self.cues = list(cues)
         self.initialiser = initialiser
         self.resampler = resampler
         self.rng = rng
-        self.n_particles = int(n_particles)
-        if not 0.0 <= resample_below <= 1.0:
-            raise ConfigError(f"tracker.resample_below must be in [0, 1], got {resample_below}")
-        self.resample_threshold = float(resample_below) * self.n_particles
-        self.loss_drop = float(loss_drop)
-        self.loss_sigmas = float(loss_sigmas)
-        self.loss_time_s = float(loss_time_s)
-        self.out_of_view_time_s = float(out_of_view_time_s)
-        self.evidence_rate = float(evidence_rate)
-        self.redetect = bool(redetect)
-        self.velocity_decay_s = float(velocity_decay_s)
-        self.low_evidence_weight = float(low_evidence_weight)
-        self.warmup_frames = int(warmup_frames)
-        self.verify_drop = float(verify_drop)
-        self.verify_every_s = float(verify_every_s)
-        self.verify_margin = float(verify_margin)
-        self.reacquire = bool(reacquire)
-        self.reacquire_drop = float(reacquire_drop)
-        self.reacquire_candidates = int(reacquire_candidates)
+        for f in fields(ParticleFilterSettings):
+            setattr(self, f.name, getattr(given, f.name))
+        self.n_particles = int(given.n_particles)
+        self.resample_threshold = float(given.resample_below) * self.n_particles
         self.reset()
 
     def reset(self) -> None:
@@ -476,8 +453,8 @@ def build_particle_filter(params: ParticleFilterParams, context: BuildContext) -
         initialiser=initialiser,
         resampler=resampler,
         rng=context.child("tracker").rng("particles"),
-        **{f.name: getattr(params, f.name) for f in fields(params) if f.name not in _COMPONENT_FIELDS},
+        **{f.name: getattr(params, f.name) for f in fields(ParticleFilterSettings)},
     )
 
 
-__all__ = ["ParticleFilterParams", "ParticleFilterTracker", "build_particle_filter"]
+__all__ = ["ParticleFilterParams", "ParticleFilterSettings", "ParticleFilterTracker", "build_particle_filter"]
