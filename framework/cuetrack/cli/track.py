@@ -145,10 +145,10 @@ def track(cfg: Any) -> None:
 
 def _track(cfg: Any) -> None:
     from hydra.core.hydra_config import HydraConfig
-    from tqdm import tqdm
 
     from cuetrack.io.camera_health import CameraHealthConfig
     from cuetrack.io.tracks import TracksWriter
+    from cuetrack.progress import progress_bar
     from cuetrack.runner import run_tracker
 
     run_dir = Path(HydraConfig.get().runtime.output_dir)
@@ -158,7 +158,7 @@ def _track(cfg: Any) -> None:
     total = len(source) if hasattr(source, "__len__") else None
     if cfg.max_frames is not None and total is not None:
         total = min(total, int(cfg.max_frames))
-    bar = tqdm(total=total, desc=f"tracking {source.name}", unit="frame", disable=not cfg.progress)
+    bar = progress_bar(total=total, enabled=bool(cfg.progress), desc=f"tracking {source.name}", unit="frame")
     # The file is opened by the first row, so a run that fails before it leaves an earlier file
     # at `out` untouched even with overwrite=true; without overwrite it is opened exclusively
     # (two runs started in the same second share a run folder).

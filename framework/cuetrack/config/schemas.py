@@ -30,7 +30,7 @@ class TrackConfig:
     seed : int
         The one seed every random stream derives from.
     progress : bool
-        Show a progress bar.
+        Show a progress bar (only on a terminal).
     max_frames : int or None
         Stop after this many frames.
     source : SequenceSourceConfig or CameraSourceConfig

@@ -102,7 +102,7 @@ class EvalConfig:
     video : bool
         Also write ``overlay.mp4`` (camera views with the estimate, bird's-eye panel).
     progress : bool
-        Show progress bars.
+        Show progress bars (only on a terminal).
     report : ReportOptions
     """
 

@@ -60,13 +60,12 @@ def run_eval_job(cfg: Any, run_dir: Path, overrides: list[str] | None = None) ->
     dict
         What was written to ``metrics.json``.
     """
-    from tqdm import tqdm
-
     from cuetrack.cli.track import build_tracker_for
     from cuetrack.evaluation.run_metrics import truth_track
     from cuetrack.evaluation.selection import build_metrics, run_metrics
     from cuetrack.io.tracks import TracksWriter
     from cuetrack.plugin_host.host import default_host
+    from cuetrack.progress import progress_bar
     from cuetrack.runner import run_tracker
 
     started = time.perf_counter()
@@ -93,11 +92,11 @@ def run_eval_job(cfg: Any, run_dir: Path, overrides: list[str] | None = None) ->
     total = len(source)
     if cfg.max_frames is not None:
         total = min(total, int(cfg.max_frames))
-    bar = tqdm(
+    bar = progress_bar(
         total=total,
+        enabled=bool(cfg.progress),
         desc=f"{ident['tracker']} on {ident['sequence']} (seed {cfg.seed})",
         unit="frame",
-        disable=not cfg.progress,
         leave=False,
     )
     tracks_path = run_dir / TRACKS_FILE

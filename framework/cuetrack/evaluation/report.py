@@ -161,12 +161,11 @@ def _plots(
     variants: list[str],
     progress: bool = True,
 ) -> list[Path]:
-    from tqdm import tqdm
-
+    from cuetrack.progress import progress_bar
     from cuetrack.viz.plots import plot_bars, plot_errors, plot_trajectories
 
     written: list[Path] = []
-    for sequence in tqdm(sequences, desc="report plots", unit="sequence", disable=not progress, leave=False):
+    for sequence in progress_bar(sequences, enabled=progress, desc="report plots", unit="sequence", leave=False):
         # one replicate per variant: the first (lowest seed) that has a track
         shown: dict[str, JobFrames] = {}
         for variant in variants:

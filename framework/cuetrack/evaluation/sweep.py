@@ -221,13 +221,13 @@ def render_scenes(specs: Sequence[Any], progress: bool = True, workers: int | No
     from concurrent.futures import ProcessPoolExecutor, as_completed
     from multiprocessing import get_context
 
-    from tqdm import tqdm
+    from cuetrack.progress import progress_bar
 
     todo = [s for s in specs if not _is_cached(s)]
     if not todo:
         return
     workers = max(1, min(len(todo), workers or os.cpu_count() or 1))
-    bar = tqdm(total=len(todo), desc="rendering simulated scenes", unit="scene", disable=not progress)
+    bar = progress_bar(total=len(todo), enabled=progress, desc="rendering simulated scenes", unit="scene")
     try:
         if workers == 1:
             for spec in todo:

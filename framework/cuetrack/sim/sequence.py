@@ -5,7 +5,6 @@ from __future__ import annotations
 import logging
 import os
 import shutil
-import sys
 import uuid
 from collections.abc import Callable
 from pathlib import Path
@@ -14,6 +13,7 @@ from typing import Any
 from omegaconf import DictConfig
 
 from cuetrack.errors import ConfigError
+from cuetrack.progress import progress_bar
 from cuetrack.sim.config import compose_config, config_hash, validate
 from cuetrack.sim.render import RenderedFrame
 from cuetrack.sim.schema import ScenarioConfig, SimulateConfig
@@ -27,9 +27,7 @@ VISIBILITY_HEADER = "frame,visible_left,visible_right,pixels_left,pixels_right,f
 
 
 def _progress_bar(total: int, desc: str, enabled: bool) -> Any:
-    from tqdm import tqdm
-
-    return tqdm(total=total, desc=desc, unit="frame", disable=not (enabled and sys.stderr.isatty()))
+    return progress_bar(total=total, enabled=enabled, desc=desc, unit="frame")
 
 
 def render_sequence(

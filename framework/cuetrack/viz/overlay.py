@@ -292,7 +292,7 @@ def render_overlay_video(
     DataError
         The video cannot be opened for writing.
     """
-    from tqdm import tqdm
+    from cuetrack.progress import progress_bar
 
     out = Path(out)
     track = tracks if isinstance(tracks, TrackTable) else TrackTable.read(tracks)
@@ -305,7 +305,7 @@ def render_overlay_video(
     if max_frames is not None and total is not None:
         total = min(total, int(max_frames))
     try:
-        with tqdm(total=total, desc=f"video {out.name}", unit="frame", disable=not progress, leave=False) as bar:
+        with progress_bar(total=total, enabled=progress, desc=f"video {out.name}", unit="frame", leave=False) as bar:
             for count, frame in enumerate(source):
                 if max_frames is not None and count >= max_frames:
                     break
