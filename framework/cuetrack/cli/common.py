@@ -210,6 +210,25 @@ def validate_command_line(
                 raise CuetrackError(f"config: {_first_line(exc)}") from None
 
 
+def _check_search_path_folders(overrides: list[str]) -> None:
+    """Every local folder of ``hydra.searchpath=[...]`` exists (Hydra only warns, then ignores it)."""
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+    from hydra.errors import HydraException
+
+    for override in overrides:
+        try:
+            entries = OverridesParser.create().parse_overrides([override])[0].value()
+        except HydraException as exc:
+            raise CuetrackError(f"command line: {_first_line(exc)}") from None
+        for entry in entries if isinstance(entries, list) else [entries]:
+            entry = str(entry)
+            if entry.startswith(("pkg://", "structured://")):
+                continue
+            folder = entry[len("file://") :] if entry.startswith("file://") else entry
+            if not os.path.isdir(folder):
+                raise CuetrackError(f"hydra.searchpath: {entry}: no such directory")
+
+
 @contextlib.contextmanager
 def command_line_hydra(
     args: argparse.Namespace | list[str], task: Callable[..., Any] | None = None
@@ -234,7 +253,8 @@ def command_line_hydra(
     Raises
     ------
     CuetrackError
-        A missing ``--config-dir`` folder, a malformed command line, a search path Hydra refuses.
+        A missing ``--config-dir`` or ``hydra.searchpath`` folder, a malformed command line, a
+        search path Hydra refuses.
     """
     from hydra._internal.hydra import Hydra
     from hydra.core.global_hydra import GlobalHydra
@@ -245,6 +265,7 @@ def command_line_hydra(
         if parsed is None:
             raise CuetrackError(f"command line: cannot parse {' '.join(args)}")
         args = parsed
+    _check_search_path_folders([o for o in args.overrides if o.startswith("hydra.searchpath=")])
     GlobalHydra.instance().clear()
     try:
         try:

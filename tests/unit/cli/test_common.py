@@ -97,6 +97,13 @@ def test_missing_config_dir_is_one_line(tmp_path):
     _one_line_error(proc, "--config-dir", "nowhere")
 
 
+@pytest.mark.parametrize("entry", ["file://{}", "{}"])
+def test_missing_searchpath_folder_is_one_line(tmp_path, entry):
+    missing = entry.format(tmp_path / "nowhere")
+    proc = _run(tmp_path, "cuetrack-track", f"hydra.searchpath=[{missing}]")
+    _one_line_error(proc, "hydra.searchpath", "nowhere")
+
+
 def test_config_name_from_the_config_dir_composes(user_conf):
     prepare_plugins()
     (user_conf / "my_simulate.yaml").write_text(
