@@ -8,7 +8,9 @@ Phases (the paper's Sec. 6 two-phase system, plus loss):
     Propagate (motion model), weight (sum of the cues' log likelihoods, Eqs. 11, 19), estimate
     (weighted mean, Eq. 25), resample when N_eff drops below the threshold (Eq. 6).
 ``lost``
-    The frame on which the loss criterion fired; the next frame is ``detecting`` again.
+    The frame on which the loss criterion fired; the next frame is ``detecting`` again. While
+    detecting after a loss, the initialiser's unconfirmed candidates (if it offers any) scored by
+    the lost track's cues may also resume the track (``reacquire``), until a face confirms it.
 
 Low evidence and loss: the log evidence of a step, ``log sum_i w_i p(z | x_i)``, is compared
 with its running level and spread while the track was good. A step far below it (or with no
@@ -209,16 +211,19 @@ class ParticleFilterTracker:
         views = project_particles(self.rig, init.states, frame)
         for cue in self.cues:
             cue.start(frame, views, init.target)
-        self.states = init.states
-        self.log_weights = init.log_weights - log_sum_exp(init.log_weights)
-        self._last_time = frame.timestamp
+        self._begin_track(init.states, init.log_weights - log_sum_exp(init.log_weights), frame.timestamp)
+        log.info("frame %d: person detected at %s", frame.index, np.round(init.target.position, 3))
+        return True
+
+    def _begin_track(self, states: np.ndarray, log_weights: np.ndarray, t: float, reacquired_from: float = -np.inf) -> None:
+        """A new cloud ``(N, 7)`` with normalised log weights ``(N,)``: the evidence level starts over."""
+        self.states, self.log_weights = states, log_weights
+        self._last_time = t
         self._evidence_level = None
         self._bad_since = None
         self._unseen_since = None
         self._frames_since_start = 0
-        self._reacquired_from = -np.inf
-        log.info("frame %d: person detected at %s", frame.index, np.round(init.target.position, 3))
-        return True
+        self._reacquired_from = reacquired_from
 
     def _reacquire(self, frame: Frame) -> bool:
         """Resume a lost track from the best unconfirmed candidate the cues recognise (or not).
@@ -242,13 +247,7 @@ class ParticleFilterTracker:
         if best is None or not best_evidence >= self._lost_level - self.reacquire_drop:
             return False
         init, log_w = best
-        self.states, self.log_weights = init.states, log_w
-        self._last_time = frame.timestamp
-        self._evidence_level = None
-        self._bad_since = None
-        self._unseen_since = None
-        self._frames_since_start = 0
-        self._reacquired_from = self._lost_level
+        self._begin_track(init.states, log_w, frame.timestamp, reacquired_from=self._lost_level)
         log.info("frame %d: person re-acquired by appearance at %s (evidence %.1f, lost level %.1f)",
                  frame.index, np.round(init.target.position, 3), best_evidence, self._lost_level)
         return True
