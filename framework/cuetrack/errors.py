@@ -26,3 +26,24 @@ class ConfigError(CuetrackError):
 
 class DataError(CuetrackError):
     """A data file (calibration, images, timestamps, ground truth) that cannot be used."""
+
+
+def hydra_error_line(exc: BaseException) -> str:
+    """Hydra's message in one line, with the reason it wraps (type error, unknown key)."""
+    lines = [ln.strip() for ln in str(exc).strip().splitlines() if ln.strip()]
+    # "To append to your config use +key=value": cuetrack's schemas have no free keys to append.
+    keep = lines[:2]
+    if keep and keep[-1].endswith(":"):  # "Available options in 'tracker':" and the list below
+        options = []
+        for ln in lines[2:]:
+            if ln.startswith("Config search path"):
+                break
+            options.append(ln)
+        keep = [*keep, ", ".join(options)]
+    text = " ".join(ln for ln in keep if not ln.startswith("To append")) or type(exc).__name__
+    cause = exc.__cause__ or exc.__context__
+    if cause is not None:
+        reason = next((ln.strip() for ln in str(cause).splitlines() if ln.strip()), "")
+        if reason and reason not in text:
+            text = f"{text}: {reason}"
+    return text

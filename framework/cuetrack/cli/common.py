@@ -21,7 +21,7 @@ import sys
 from collections.abc import Callable, Iterator
 from typing import Any, ParamSpec, TypeVar
 
-from cuetrack.errors import CuetrackError
+from cuetrack.errors import CuetrackError, hydra_error_line
 
 CONFIG_MODULE = "cuetrack.conf"
 
@@ -196,18 +196,18 @@ def validate_command_line(
     try:
         jobs = _combinations(overrides) if args.multirun else [overrides]
     except (HydraException, OmegaConfBaseException) as exc:
-        raise CuetrackError(f"command line: {_first_line(exc)}") from None
+        raise CuetrackError(f"command line: {hydra_error_line(exc)}") from None
     with command_line_hydra(args, task):
         try:
             _check_hydra_groups(hydra_overrides)
         except (HydraException, OmegaConfBaseException) as exc:
-            raise CuetrackError(f"command line: {_first_line(exc)}") from None
+            raise CuetrackError(f"command line: {hydra_error_line(exc)}") from None
         for job in jobs:
             try:
                 cfg = compose(config_name=config_name, overrides=job)
                 check_config(cfg)
             except (HydraException, OmegaConfBaseException) as exc:
-                raise CuetrackError(f"config: {_first_line(exc)}") from None
+                raise CuetrackError(f"config: {hydra_error_line(exc)}") from None
 
 
 def _check_search_path_folders(overrides: list[str]) -> None:
@@ -219,7 +219,7 @@ def _check_search_path_folders(overrides: list[str]) -> None:
         try:
             entries = OverridesParser.create().parse_overrides([override])[0].value()
         except HydraException as exc:
-            raise CuetrackError(f"command line: {_first_line(exc)}") from None
+            raise CuetrackError(f"command line: {hydra_error_line(exc)}") from None
         for entry in entries if isinstance(entries, list) else [entries]:
             entry = str(entry)
             if entry.startswith(("pkg://", "structured://")):
@@ -271,31 +271,10 @@ def command_line_hydra(
         try:
             Hydra.create_main_hydra2(task_name="cuetrack", config_search_path=_search_path(args, task))
         except HydraException as exc:
-            raise CuetrackError(f"command line: {_first_line(exc)}") from None
+            raise CuetrackError(f"command line: {hydra_error_line(exc)}") from None
         yield args
     finally:
         GlobalHydra.instance().clear()
-
-
-def _first_line(exc: BaseException) -> str:
-    """Hydra's message in one line, with the reason it wraps (type error, unknown key)."""
-    lines = [ln.strip() for ln in str(exc).strip().splitlines() if ln.strip()]
-    # "To append to your config use +key=value": cuetrack's schemas have no free keys to append.
-    keep = lines[:2]
-    if keep and keep[-1].endswith(":"):  # "Available options in 'tracker':" and the list below
-        options = []
-        for ln in lines[2:]:
-            if ln.startswith("Config search path"):
-                break
-            options.append(ln)
-        keep = [*keep, ", ".join(options)]
-    text = " ".join(ln for ln in keep if not ln.startswith("To append")) or type(exc).__name__
-    cause = exc.__cause__ or exc.__context__
-    if cause is not None:
-        reason = next((ln.strip() for ln in str(cause).splitlines() if ln.strip()), "")
-        if reason and reason not in text:
-            text = f"{text}: {reason}"
-    return text
 
 
 def check_config(cfg: Any) -> None:

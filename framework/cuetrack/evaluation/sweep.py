@@ -17,14 +17,9 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
-from cuetrack.errors import ConfigError, CuetrackError
+from cuetrack.errors import ConfigError, CuetrackError, hydra_error_line
 
 log = logging.getLogger(__name__)
-
-
-def _first_line(exc: BaseException) -> str:
-    lines = [ln.strip() for ln in str(exc).strip().splitlines() if ln.strip()]
-    return " ".join(lines[:2]) if lines else type(exc).__name__
 
 
 def _is_hydra(override: str) -> bool:
@@ -69,7 +64,7 @@ def sweep_jobs(config_name: str, argv: Sequence[str]) -> list[list[str]]:
     try:
         parsed = parser.parse_overrides(overrides)
     except (HydraException, OmegaConfBaseException) as exc:
-        raise CuetrackError(f"command line: {_first_line(exc)}") from None
+        raise CuetrackError(f"command line: {hydra_error_line(exc)}") from None
     if not multirun:
         return [overrides]
     fixed = [o.input_line for o in parsed if not o.is_sweep_override()]
@@ -80,7 +75,7 @@ def sweep_jobs(config_name: str, argv: Sequence[str]) -> list[list[str]]:
             params = cfg.hydra.sweeper.get("params", None)
             params = {} if params is None else OmegaConf.to_container(params, resolve=True)
     except (HydraException, OmegaConfBaseException) as exc:
-        raise CuetrackError(f"config: {_first_line(exc)}") from None
+        raise CuetrackError(f"config: {hydra_error_line(exc)}") from None
     # hydra.sweeper.params.KEY=VALUE on the command line replaces the config's entry
     from cuetrack.cli.common import _user_overrides
 
@@ -94,7 +89,7 @@ def sweep_jobs(config_name: str, argv: Sequence[str]) -> list[list[str]]:
         every = parser.parse_overrides(from_config + overrides)
         batches = BasicSweeper.split_arguments(every, max_batch_size=None)
     except (HydraException, OmegaConfBaseException) as exc:
-        raise CuetrackError(f"sweep: {_first_line(exc)}") from None
+        raise CuetrackError(f"sweep: {hydra_error_line(exc)}") from None
     return [job for batch in batches for job in batch] or [[]]
 
 
@@ -168,7 +163,7 @@ def prepare_sweep(
                 check_job(cfg, registry)
                 spec = sequence_spec(cfg)
             except (HydraException, OmegaConfBaseException) as exc:
-                raise CuetrackError(f"config: {_first_line(exc)} [job: {where}]") from None
+                raise CuetrackError(f"config: {hydra_error_line(exc)} [job: {where}]") from None
             except CuetrackError as exc:
                 raise type(exc)(f"{exc} [job: {where}]") from None
             key = repr((spec.folder, spec.scenario, spec.scene_seed, spec.n_frames, spec.overrides))

@@ -17,7 +17,7 @@ from typing import Any
 from omegaconf import DictConfig, OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
-from cuetrack.errors import ConfigError
+from cuetrack.errors import ConfigError, hydra_error_line
 from cuetrack.sim.schema import (
     DEFAULT_FOCAL_RATIO,
     Keyframe,
@@ -35,11 +35,6 @@ FAULT_KINDS = ("black", "frozen", "missing")
 INTERPOLATIONS = ("pchip", "linear")
 FLOOR_TEXTURES = ("tiles", "wood", "plain")
 WALL_TEXTURES = ("wallpaper", "plain", "stripes")
-
-
-def _first_line(exc: BaseException) -> str:
-    lines = [ln.strip() for ln in str(exc).splitlines() if ln.strip()]
-    return " ".join(lines[:2]) if lines else type(exc).__name__
 
 
 def list_scenarios() -> list[str]:
@@ -85,11 +80,11 @@ def load_scenario(scenario: str | os.PathLike[str] | ScenarioConfig | dict | Dic
         try:
             data = OmegaConf.load(path)
         except (OSError, OmegaConfBaseException, ValueError) as exc:
-            raise ConfigError(f"{where}: {_first_line(exc)}") from None
+            raise ConfigError(f"{where}: {hydra_error_line(exc)}") from None
     try:
         return OmegaConf.merge(base, data)
     except OmegaConfBaseException as exc:
-        raise ConfigError(f"{where}: {_first_line(exc)}") from None
+        raise ConfigError(f"{where}: {hydra_error_line(exc)}") from None
 
 
 def compose_config(
@@ -125,7 +120,7 @@ def compose_config(
         )
         cfg = OmegaConf.to_object(node)
     except OmegaConfBaseException as exc:
-        raise ConfigError(f"config: {_first_line(exc)}") from None
+        raise ConfigError(f"config: {hydra_error_line(exc)}") from None
     assert isinstance(cfg, SimulateConfig)
     validate(cfg)
     return cfg
@@ -140,7 +135,7 @@ def to_simulate_config(node: Any) -> SimulateConfig:
             merged = OmegaConf.merge(OmegaConf.structured(SimulateConfig), node)
             cfg = OmegaConf.to_object(merged)
         except OmegaConfBaseException as exc:
-            raise ConfigError(f"config: {_first_line(exc)}") from None
+            raise ConfigError(f"config: {hydra_error_line(exc)}") from None
     validate(cfg)
     return cfg
 
