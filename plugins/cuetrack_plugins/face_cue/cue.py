@@ -21,6 +21,7 @@ from __future__ import annotations
 
 from typing import Any
 
+import cv2
 import numpy as np
 
 from cuetrack.errors import ConfigError
@@ -100,10 +101,17 @@ class FaceDetectionCue:
             # the smallest window dominates the cascade's cost, so the range is the cloud's typical
             # projected size times the tolerance, not its extremes.
             diameter = 2.0 * float(np.median(radii))
-            min_side = max(self.config.min_size, int(diameter / p.size_tolerance))
-            max_side = max(min_side + 1, int(np.ceil(diameter * p.size_tolerance)))
             x, y, w, h = roi
-            found = self.detector.detect(image[y : y + h, x : x + w], min_size=min_side, max_size=max_side)
+            crop = image[y : y + h, x : x + w]
+            # A large face is found as well at a few dozen pixels: search a reduced copy, so the
+            # cost does not grow with the face's size (a face 1 m from a 1280x720 camera).
+            scale = min(1.0, p.face_px / diameter) if p.face_px > 0 else 1.0
+            if scale < 1.0:
+                crop = cv2.resize(crop, None, fx=scale, fy=scale, interpolation=cv2.INTER_AREA)
+            min_side = max(self.config.min_size, int(diameter * scale / p.size_tolerance))
+            max_side = max(min_side + 1, int(np.ceil(diameter * scale * p.size_tolerance)))
+            found = self.detector.detect(crop, min_size=min_side, max_size=max_side)
+            found = np.round(found / scale).astype(np.int32).reshape(-1, 4)
             out.append(found + np.array([x, y, 0, 0], dtype=np.int32))  # detect merged duplicates
         return out
 

@@ -33,6 +33,9 @@ class FaceCueParams(FaceSearchConfig):
     size_tolerance : float
         Face boxes are searched between ``2 r / size_tolerance`` and ``2 r * size_tolerance``
         pixels wide, ``r`` the median projected head radius of the cloud.
+    face_px : float
+        The search region is scaled down so that the expected face is about this many pixels
+        wide (never up); 0: always at full resolution.
     """
 
     sigma: float = 0.06
@@ -40,3 +43,4 @@ class FaceCueParams(FaceSearchConfig):
     every_frames: int = 1
     search_margin: float = 1.0
     size_tolerance: float = 2.0
+    face_px: float = 48.0

@@ -39,6 +39,18 @@ def test_particles_at_the_head_beat_particles_slid_in_depth(walk_frame, rng):
     assert np.all(far >= -FaceCueParams().max_penalty - 1e-9), "robust: bounded below"
 
 
+def test_a_reduced_search_finds_the_same_face_in_full_image_pixels(walk_frame, rng):
+    rig, frame, head, radius = walk_frame
+    views = project_particles(rig, _cloud(head, radius, rng), frame)
+    full = FaceDetectionCue(rig, FaceCueParams(face_px=0.0))
+    reduced = FaceDetectionCue(rig, FaceCueParams(face_px=32.0))  # the walk face is about 40 px wide
+    boxes_full, boxes_reduced = full.boxes(views, frame), reduced.boxes(views, frame)
+    for a, b in zip(boxes_full, boxes_reduced):
+        assert a.shape == b.shape == (1, 4)
+        np.testing.assert_allclose(b[0, :2] + b[0, 2:] / 2, a[0, :2] + a[0, 2:] / 2, atol=4)
+        assert abs(int(b[0, 2]) - int(a[0, 2])) <= 6
+
+
 def test_no_face_adds_nothing(walk_frame, rng):
     rig, frame, head, radius = walk_frame
     black = Frame(index=0, timestamp=0.0, images=tuple(np.zeros_like(im) for im in frame.images))
