@@ -63,19 +63,15 @@ def _track(rig, frames, cams: list[int], overrides: list[str]) -> np.ndarray:
 
 def _median_face_widths(rig, positions: np.ndarray, frames, cams: list[int]) -> np.ndarray:
     """Per camera of ``cams``: median distance of the projected estimate to the nearest face."""
-    search = FaceSearch(FaceSearchConfig())
-    centres, _, _ = rig.project(np.nan_to_num(positions))
+    from cuetrack.evaluation.face_reprojection import nearest_face_distances
+
+    checked = (tuple(image if c in cams else None for c, image in enumerate(f.images)) for f in frames)
+    _, widths = nearest_face_distances(rig, positions, checked, FaceSearch(FaceSearchConfig()))
     out = []
     for c in cams:
-        d = []
-        for i, frame in enumerate(frames):
-            image = frame.images[c]
-            boxes = search.boxes_in(image) if image is not None and np.all(np.isfinite(positions[i])) else []
-            if len(boxes):
-                mid = boxes[:, :2] + boxes[:, 2:] / 2.0
-                d.append(np.min(np.linalg.norm(mid - centres[c, i], axis=1) / boxes[:, 2]))
-        assert len(d) >= N_FRAMES // 4, f"camera {c}: a face in only {len(d)} frames"
-        out.append(np.median(d))
+        found = widths[c][np.isfinite(widths[c])]
+        assert len(found) >= N_FRAMES // 4, f"camera {c}: a face in only {len(found)} frames"
+        out.append(np.median(found))
     return np.array(out)
 
 

@@ -110,11 +110,30 @@ def parse_hydra_args(argv: list[str]) -> argparse.Namespace | None:
         return None
 
 
+def _check_search_path_folders(overrides: list[str]) -> None:
+    """Every local folder of ``hydra.searchpath=[...]`` exists (Hydra only warns, then ignores it)."""
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+    from hydra.errors import HydraException
+
+    for override in overrides:
+        try:
+            entries = OverridesParser.create().parse_overrides([override])[0].value()
+        except HydraException as exc:
+            raise CuetrackError(f"command line: {hydra_error_line(exc)}") from None
+        for entry in entries if isinstance(entries, list) else [entries]:
+            entry = str(entry)
+            if entry.startswith(("pkg://", "structured://")):
+                continue
+            folder = entry[len("file://") :] if entry.startswith("file://") else entry
+            if not os.path.isdir(folder):
+                raise CuetrackError(f"hydra.searchpath: {entry}: no such directory")
+
+
 def _search_path(args: argparse.Namespace, task: Callable[..., Any] | None) -> Any:
     """The config search path Hydra will build for this command line (``-cp``, ``-cd``, plugins).
 
     The same steps as Hydra's ``_run_hydra``; ``hydra.searchpath`` overrides are applied by
-    ``compose`` itself.
+    ``compose`` itself (their local folders are checked here, with ``--config-dir``'s).
     """
     from hydra._internal.utils import (
         create_automatic_config_search_path,
@@ -136,6 +155,7 @@ def _search_path(args: argparse.Namespace, task: Callable[..., Any] | None) -> A
             path=f"file://{config_dir}",
             anchor=SearchPathQuery(provider="schema"),
         )
+    _check_search_path_folders([o for o in args.overrides if o.startswith("hydra.searchpath=")])
     return search_path
 
 
@@ -210,25 +230,6 @@ def validate_command_line(
                 raise CuetrackError(f"config: {hydra_error_line(exc)}") from None
 
 
-def _check_search_path_folders(overrides: list[str]) -> None:
-    """Every local folder of ``hydra.searchpath=[...]`` exists (Hydra only warns, then ignores it)."""
-    from hydra.core.override_parser.overrides_parser import OverridesParser
-    from hydra.errors import HydraException
-
-    for override in overrides:
-        try:
-            entries = OverridesParser.create().parse_overrides([override])[0].value()
-        except HydraException as exc:
-            raise CuetrackError(f"command line: {hydra_error_line(exc)}") from None
-        for entry in entries if isinstance(entries, list) else [entries]:
-            entry = str(entry)
-            if entry.startswith(("pkg://", "structured://")):
-                continue
-            folder = entry[len("file://") :] if entry.startswith("file://") else entry
-            if not os.path.isdir(folder):
-                raise CuetrackError(f"hydra.searchpath: {entry}: no such directory")
-
-
 @contextlib.contextmanager
 def command_line_hydra(
     args: argparse.Namespace | list[str], task: Callable[..., Any] | None = None
@@ -265,7 +266,6 @@ def command_line_hydra(
         if parsed is None:
             raise CuetrackError(f"command line: cannot parse {' '.join(args)}")
         args = parsed
-    _check_search_path_folders([o for o in args.overrides if o.startswith("hydra.searchpath=")])
     GlobalHydra.instance().clear()
     try:
         try:

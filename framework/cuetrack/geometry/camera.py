@@ -98,17 +98,11 @@ class Camera:
         points_cam = np.asarray(points_cam, dtype=np.float64).reshape(-1, 3)
         in_front = points_cam[:, 2] > MIN_DEPTH
         ok = in_front & np.isfinite(points_cam).all(axis=1)
-        every = bool(ok.all())  # the usual case: no copies, no scatter
-        if np.isfinite(self.max_radius) and (every or np.any(ok)):
-            pts = points_cam if every else points_cam[ok]
-            xy = pts[:, :2] / pts[:, 2:3]
-            within = np.hypot(xy[:, 0], xy[:, 1]) <= self.max_radius
-            if every:
-                ok = within
-                every = bool(within.all())
-            else:
-                ok[ok] = within
-        if every:
+        if np.isfinite(self.max_radius):
+            with np.errstate(divide="ignore", invalid="ignore"):  # rows already not ok
+                xy = points_cam[:, :2] / points_cam[:, 2:3]
+                ok &= np.hypot(xy[:, 0], xy[:, 1]) <= self.max_radius
+        if ok.all():  # the usual case: no copies, no scatter
             return self._project_in_front(points_cam), in_front
         uv = np.full((points_cam.shape[0], 2), np.nan)
         if np.any(ok):

@@ -18,7 +18,6 @@ import itertools
 from dataclasses import dataclass
 from typing import Any
 
-import cv2
 import numpy as np
 
 from cuetrack.geometry.camera import Camera
@@ -26,7 +25,7 @@ from cuetrack.geometry.rig import Rig
 from cuetrack.geometry.triangulation import reprojection_errors, triangulate_rays
 from cuetrack.interfaces import Frame
 from cuetrack.vision.face_search_config import FaceSearchConfig
-from cuetrack.vision.faces import FaceDetector
+from cuetrack.vision.faces import FaceDetector, search_reduced
 from cuetrack.vision.skin_model import SkinModel, frame_skin_probability
 from cuetrack.vision.skin_regions import faces_in_skin, skin_regions
 
@@ -339,32 +338,35 @@ class FaceSearch:
             skin_mask = self.skin_model.skin_mask(bgr, threshold=c.skin_threshold)
         return faces_in_skin(bgr, skin_mask, self.detector, min_area=c.skin_min_area, pad=c.skin_pad)
 
+    def _per_camera(self, frame: Frame, key: tuple, compute: Any) -> list[np.ndarray | None]:
+        """``compute(cam, image)`` for every camera with an image (None for the others), cached
+        in the frame under ``(*key, cam)`` so that components sharing the frame share the result."""
+        return [
+            None if image is None else frame.cache.get((*key, cam), lambda cam=cam, image=image: compute(cam, image))
+            for cam, image in enumerate(frame.images)
+        ]
+
+    def _skin_mask(self, frame: Frame, cam: int, image: np.ndarray, skin_model: Any) -> np.ndarray:
+        """``(H, W) bool`` skin map; shares the skin cue's per-frame probability image when it can."""
+        if hasattr(skin_model, "probability_image_hsv"):
+            return frame_skin_probability(frame, cam, skin_model) >= self.config.skin_threshold
+        return skin_model.skin_mask(image, threshold=self.config.skin_threshold)
+
     def boxes(self, frame: Frame) -> list[np.ndarray | None]:
         """Face boxes per camera of ``frame`` (None where a camera has no image); cached."""
-        out: list[np.ndarray | None] = []
-        for cam, image in enumerate(frame.images):
-            if image is None:
-                out.append(None)
-                continue
 
-            def compute(cam: int = cam, image: np.ndarray = image) -> np.ndarray:
-                width = image.shape[1]
-                if 0 < self.config.max_detect_width < width:
-                    # Large images are searched at a reduced size: the cascade's cost grows with the
-                    # pixels, a face a few metres away is still tens of pixels wide there.
-                    scale = self.config.max_detect_width / width
-                    small = cv2.resize(image, None, fx=scale, fy=scale, interpolation=cv2.INTER_AREA)
-                    found = self.boxes_in(small)
-                    return np.round(found / scale).astype(np.int32).reshape(-1, 4)
-                mask = None
-                if self.config.use_skin_roi and hasattr(self.skin_model, "probability_image_hsv"):
-                    # Shares the skin cue's per-frame probability image (same model object).
-                    prob = frame_skin_probability(frame, cam, self.skin_model)
-                    mask = prob >= self.config.skin_threshold
-                return self.boxes_in(image, mask)
+        def compute(cam: int, image: np.ndarray) -> np.ndarray:
+            width = image.shape[1]
+            if 0 < self.config.max_detect_width < width:
+                # Large images are searched at a reduced size: a face a few metres away is still
+                # tens of pixels wide there.
+                return search_reduced(image, self.config.max_detect_width / width, self.boxes_in)
+            mask = None
+            if self.config.use_skin_roi:
+                mask = self._skin_mask(frame, cam, image, self.skin_model)
+            return self.boxes_in(image, mask)
 
-            out.append(frame.cache.get((*self._cache_key, cam), compute))
-        return out
+        return self._per_camera(frame, self._cache_key, compute)
 
     def skin_boxes(self, frame: Frame) -> list[np.ndarray | None]:
         """Skin-region boxes per camera (Sec. 6 steps 1-3, without the face detector); cached.
@@ -374,22 +376,13 @@ class FaceSearch:
         """
         c = self.config
         skin_model = self.skin_model if self.skin_model is not None else SkinModel.default()
-        out: list[np.ndarray | None] = []
-        for cam, image in enumerate(frame.images):
-            if image is None:
-                out.append(None)
-                continue
 
-            def compute(cam: int = cam, image: np.ndarray = image) -> np.ndarray:
-                if hasattr(skin_model, "probability_image_hsv"):
-                    mask = frame_skin_probability(frame, cam, skin_model) >= c.skin_threshold
-                else:
-                    mask = skin_model.skin_mask(image, threshold=c.skin_threshold)
-                return skin_regions(mask, min_area=c.skin_min_area, pad=c.skin_pad)
+        def compute(cam: int, image: np.ndarray) -> np.ndarray:
+            mask = self._skin_mask(frame, cam, image, skin_model)
+            return skin_regions(mask, min_area=c.skin_min_area, pad=c.skin_pad)
 
-            key = ("skin_boxes", c.skin_threshold, c.skin_min_area, c.skin_pad, id(skin_model), cam)
-            out.append(frame.cache.get(key, compute))
-        return out
+        key = ("skin_boxes", c.skin_threshold, c.skin_min_area, c.skin_pad, id(skin_model))
+        return self._per_camera(frame, key, compute)
 
     def find(
         self,

@@ -7,6 +7,7 @@ takes those regions as boxes and maps its detections back to full-image coordina
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from pathlib import Path
 
 import cv2
@@ -125,6 +126,18 @@ def _load_cascade(cascade: str) -> cv2.CascadeClassifier:
     if classifier.empty():
         raise ConfigError(f"face cascade '{path}' could not be read as a Haar cascade")
     return classifier
+
+
+def search_reduced(image: np.ndarray, scale: float, find: Callable[[np.ndarray], np.ndarray]) -> np.ndarray:
+    """``find`` on ``image`` reduced by ``scale`` (<= 1), its ``(K, 4)`` boxes back in ``image`` pixels.
+
+    The cascade's cost grows with the pixels searched; a face tens of pixels wide is found as
+    well at the reduced size. ``scale >= 1`` searches ``image`` itself.
+    """
+    if scale >= 1.0:
+        return find(image)
+    small = cv2.resize(image, None, fx=scale, fy=scale, interpolation=cv2.INTER_AREA)
+    return np.round(find(small) / scale).astype(np.int32).reshape(-1, 4)
 
 
 class FaceDetector:

@@ -19,9 +19,9 @@ track at the face.
 
 from __future__ import annotations
 
+from functools import partial
 from typing import Any
 
-import cv2
 import numpy as np
 
 from cuetrack.errors import ConfigError
@@ -30,7 +30,7 @@ from cuetrack.interfaces import Frame, ParticleViews, TargetInfo
 from cuetrack.state import POSITION
 from cuetrack.vision.face_search import FaceMatch, match_faces
 from cuetrack.vision.face_search_config import FaceSearchConfig
-from cuetrack.vision.faces import FaceDetector
+from cuetrack.vision.faces import FaceDetector, search_reduced
 from cuetrack_plugins.face_cue.params import FaceCueParams
 
 
@@ -102,16 +102,13 @@ class FaceDetectionCue:
             # projected size times the tolerance, not its extremes.
             diameter = 2.0 * float(np.median(radii))
             x, y, w, h = roi
-            crop = image[y : y + h, x : x + w]
             # A large face is found as well at a few dozen pixels: search a reduced copy, so the
             # cost does not grow with the face's size (a face 1 m from a 1280x720 camera).
             scale = min(1.0, p.face_px / diameter) if p.face_px > 0 else 1.0
-            if scale < 1.0:
-                crop = cv2.resize(crop, None, fx=scale, fy=scale, interpolation=cv2.INTER_AREA)
             min_side = max(self.config.min_size, int(diameter * scale / p.size_tolerance))
             max_side = max(min_side + 1, int(np.ceil(diameter * scale * p.size_tolerance)))
-            found = self.detector.detect(crop, min_size=min_side, max_size=max_side)
-            found = np.round(found / scale).astype(np.int32).reshape(-1, 4)
+            detect = partial(self.detector.detect, min_size=min_side, max_size=max_side)
+            found = search_reduced(image[y : y + h, x : x + w], scale, detect)
             out.append(found + np.array([x, y, 0, 0], dtype=np.int32))  # detect merged duplicates
         return out
 
