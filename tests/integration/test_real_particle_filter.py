@@ -66,7 +66,7 @@ def _median_face_widths(rig, positions: np.ndarray, frames, cams: list[int]) -> 
     from cuetrack.evaluation.face_reprojection import nearest_face_distances
 
     checked = (tuple(image if c in cams else None for c, image in enumerate(f.images)) for f in frames)
-    _, widths = nearest_face_distances(rig, positions, checked, FaceSearch(FaceSearchConfig()))
+    _, widths, _ = nearest_face_distances(rig, positions, checked, FaceSearch(FaceSearchConfig()))
     out = []
     for c in cams:
         found = widths[c][np.isfinite(widths[c])]

@@ -2,8 +2,12 @@
 
 For every frame the track's 3D head position is projected into each camera and compared with the
 centre of the nearest face that the Viola-Jones detector finds there (inside skin regions, as the
-paper's detection phase). Distances are in pixels and in face-box widths. Projected into cameras
-the tracker did *not* use, this is a cross-view check: a wrong depth lands off the face there.
+paper's detection phase), or of the point ``--eye-height`` box widths above it (0.116: the eye
+line, which is the head centre's height by anatomy; ``FaceSearchConfig.eye_height``). Distances
+are in pixels and in face-box widths; the median signed offsets (x right, y down, face widths)
+show a bias that the median distance mixes with the frame-to-frame scatter. Projected into
+cameras the tracker did *not* use, this is a cross-view check: a wrong depth lands off the face
+there.
 
     python -m cuetrack.evaluation.face_reprojection SESSION_DIR TRACKS.csv --track-cams 0 1 --cams 0 1 2 3
 
@@ -23,11 +27,13 @@ import numpy as np
 
 from cuetrack.errors import CuetrackError, DataError
 from cuetrack.geometry.rig import Rig
+from cuetrack.vision.face_search import eye_points
+from cuetrack.vision.face_search_config import FaceSearchConfig
 
 
 def nearest_face_distances(
     rig: Rig, positions: np.ndarray, images: Iterable[tuple[np.ndarray | None, ...]], search
-) -> tuple[np.ndarray, np.ndarray]:
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Distance of each frame's projected position to the nearest detected face, per camera.
 
     Parameters
@@ -41,6 +47,8 @@ def nearest_face_distances(
     -------
     pixels : (C, F) float64, NaN where no estimate, no face or the point is behind the camera
     widths : (C, F) float64, the same in face-box widths
+    offsets : (C, F, 2) float64, the signed offset (projection minus eye point, x right, y down)
+        in face-box widths: a median far from zero is a bias (e.g. an estimate low on the face)
     """
     positions = np.asarray(positions, dtype=np.float64)
     centres, _, _ = rig.project(np.nan_to_num(positions, nan=0.0))
@@ -48,6 +56,7 @@ def nearest_face_distances(
     n_cam, n_frames = rig.n_cameras, positions.shape[0]
     pixels = np.full((n_cam, n_frames), np.nan)
     widths = np.full((n_cam, n_frames), np.nan)
+    offsets = np.full((n_cam, n_frames, 2), np.nan)
     for f, frame_images in enumerate(images):
         if f >= n_frames:
             break
@@ -59,12 +68,13 @@ def nearest_face_distances(
             boxes = search.boxes_in(image)
             if len(boxes) == 0:
                 continue
-            box_centres = boxes[:, :2] + boxes[:, 2:] / 2.0
-            d = np.linalg.norm(box_centres - centres[c, f], axis=1)
+            delta = centres[c, f] - eye_points(boxes, search.config.eye_height)
+            d = np.linalg.norm(delta, axis=1)
             k = int(np.argmin(d))
             pixels[c, f] = d[k]
             widths[c, f] = d[k] / boxes[k, 2]
-    return pixels, widths
+            offsets[c, f] = delta[k] / boxes[k, 2]
+    return pixels, widths, offsets
 
 
 def caliscope_frames(session_dir: Path, cams: list[int], track_cams: list[int]):
@@ -112,11 +122,14 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("tracks", type=Path, help="tracks.csv of a sequence imported from it")
     parser.add_argument("--track-cams", type=int, nargs="+", required=True, help="the cameras tracked (left first)")
     parser.add_argument("--cams", type=int, nargs="+", required=True, help="cameras to check")
+    parser.add_argument("--eye-height", type=float, default=FaceSearchConfig.eye_height,
+                        help="compare with the point this many box widths above the box centre "
+                             "(0.116: the eye line, see FaceSearchConfig.eye_height)")
     args = parser.parse_args(argv)
     try:
         from cuetrack.io.calibration import load_rig
         from cuetrack.io.tracks import read_tracks
-        from cuetrack.vision.face_search import FaceSearch, FaceSearchConfig
+        from cuetrack.vision.face_search import FaceSearch
 
         tracks = read_tracks(args.tracks)
         positions = np.stack([tracks["x"], tracks["y"], tracks["z"]], axis=1)
@@ -124,22 +137,25 @@ def main(argv: list[str] | None = None) -> None:
         order = args.track_cams + [c for c in args.cams if c not in args.track_cams]
         rig_all = load_rig(args.session, cameras=order)
         rig = _rereferenced(rig_all, order, args.cams)
-        search = FaceSearch(FaceSearchConfig())
+        search = FaceSearch(FaceSearchConfig(eye_height=args.eye_height))
         frames = caliscope_frames(args.session, args.cams, args.track_cams)
-        pixels, widths = nearest_face_distances(rig, positions, frames, search)
+        pixels, widths, offsets = nearest_face_distances(rig, positions, frames, search)
     except CuetrackError as exc:
         print(f"cuetrack: {exc}", file=sys.stderr)
         sys.exit(2)
     has = np.all(np.isfinite(positions), axis=1)
     print(f"frames: {len(positions)}   with estimate: {100 * has.mean():.1f} %")
-    print(f"{'camera':>7} {'tracked':>8} {'frames':>7} {'median px':>10} {'median face widths':>19} {'within 0.5 w':>13}")
+    print(f"{'camera':>7} {'tracked':>8} {'frames':>7} {'median px':>10} {'median face widths':>19} {'within 0.5 w':>13}"
+          f" {'median dx':>10} {'median dy':>10}")
     for c, cam in enumerate(args.cams):
         ok = np.isfinite(widths[c])
         med_px = np.median(pixels[c, ok]) if ok.any() else np.nan
         med_w = np.median(widths[c, ok]) if ok.any() else np.nan
         within = np.mean(widths[c, ok] < 0.5) if ok.any() else np.nan
+        dx, dy = np.median(offsets[c, ok], axis=0) if ok.any() else (np.nan, np.nan)
         tracked = "yes" if cam in args.track_cams else "no"
-        print(f"{cam:>7} {tracked:>8} {int(ok.sum()):>7} {med_px:>10.1f} {med_w:>19.3f} {100 * within:>12.1f}%")
+        print(f"{cam:>7} {tracked:>8} {int(ok.sum()):>7} {med_px:>10.1f} {med_w:>19.3f} {100 * within:>12.1f}%"
+              f" {dx:>+10.3f} {dy:>+10.3f}")
 
 
 def _rereferenced(rig_all: Rig, order: list[int], cams: list[int]) -> Rig:

@@ -14,6 +14,9 @@ import cv2
 import numpy as np
 
 from cuetrack.geometry.rig import Rig
+from cuetrack.vision.face_search_config import FaceSearchConfig
+
+EYE_HEIGHT = FaceSearchConfig.eye_height  # the detectors' convention, shared with the pasted faces
 
 
 @dataclass(frozen=True, eq=False)
@@ -103,6 +106,7 @@ def render_face_views(
     face_point: np.ndarray,
     face_width_m: float,
     backgrounds: list[np.ndarray],
+    eye_height: float = EYE_HEIGHT,
 ) -> list[np.ndarray]:
     """Paste the face into every camera's background as seen from a 3D point.
 
@@ -111,10 +115,13 @@ def render_face_views(
     rig : Rig
     template : FaceTemplate
     face_point : (3,) float64
-        Where the face-box centre is, reference-camera metres.
+        Where the face's eye point is (``eye_height`` box widths above the face-box centre, the
+        point :class:`cuetrack.vision.face_search.FaceSearch` triangulates), reference-camera metres.
     face_width_m : float
         Metric width of the face box (metres); its image width is ``f * face_width_m / z``.
     backgrounds : list of (H, W, 3) uint8 BGR, one per camera
+    eye_height : float
+        See ``FaceSearchConfig.eye_height``.
 
     Returns
     -------
@@ -128,7 +135,7 @@ def render_face_views(
         if not (np.all(np.isfinite(uv)) and np.isfinite(w) and w > 0):
             out.append(background.copy())
             continue
-        out.append(paste_face(background, template, uv, w))
+        out.append(paste_face(background, template, uv + np.array([0.0, eye_height * w]), w))
     return out
 
 

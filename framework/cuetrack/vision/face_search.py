@@ -39,7 +39,8 @@ class FaceMatch:
     position : (3,) float64
         Head centre (face point moved back by ``radius`` if ``centre_offset``), reference metres.
     face_point : (3,) float64
-        The triangulated face-box centres.
+        The point triangulated from the boxes (:func:`eye_points`; by default their centres), on
+        the front of the face.
     radius : float
         Head radius estimate ``r0`` (metres).
     boxes : list of ((4,) int32 or None)
@@ -88,6 +89,17 @@ def box_centres(boxes: np.ndarray) -> np.ndarray:
     """``(K, 2)`` centres of ``(K, 4)`` boxes in pixel coordinates (pixel centres are integers)."""
     boxes = np.asarray(boxes, dtype=np.float64).reshape(-1, 4)
     return boxes[:, :2] + (boxes[:, 2:] - 1.0) / 2.0
+
+
+def eye_points(boxes: np.ndarray, eye_height: float) -> np.ndarray:
+    """``(K, 2)`` the pixel points triangulated from ``(K, 4)`` upright face boxes.
+
+    The box centre raised by ``eye_height`` box widths (``FaceSearchConfig.eye_height``; 0: the
+    centre, 0.116: the eyes).
+    """
+    points = box_centres(boxes)
+    points[:, 1] -= eye_height * np.asarray(boxes, dtype=np.float64).reshape(-1, 4)[:, 2]
+    return points
 
 
 def normalised_widths(camera: Camera, boxes: np.ndarray) -> np.ndarray:
@@ -174,7 +186,7 @@ def _valid_combinations(
         if np.any(sel):
             box_angular = normalised_widths(rig.cameras[c], per_cam[c])
             chosen = per_cam[c][combos[sel, c]]
-            pixels[c, sel] = box_centres(chosen)
+            pixels[c, sel] = eye_points(chosen, config.eye_height)
             widths[c, sel] = chosen[:, 2]
             angular[c, sel] = box_angular[combos[sel, c]]
     face_point = triangulate_rays(rig, pixels)  # (M, 3)

@@ -46,8 +46,17 @@ class FaceSearchConfig:
         Radius from the boxes: ``r0 = mean_c(w_c z_c / f_c) / 2`` (box width ~ head diameter).
     min_radius, max_radius : float
         ``r0`` is clipped to this range.
+    eye_height : float
+        The point triangulated from each face box lies this many box widths above the box's
+        centre. 0 (the default) triangulates the box centres: the head centre is then at the
+        height of the box centre, the convention of the simulator's heads (the baseline's height
+        bias on ``walk`` is 0.4 cm with 0, 2.5 cm with 0.116). 0.116 puts it at eye level, the
+        head centre's height by anatomy (the eyes sit halfway between the crown and the chin):
+        on the 39 faces of ``dlib_faces`` that the default cascade finds, the mean of the 12
+        eye landmarks is 0.116 box widths above the box centre (standard deviation 0.021) and
+        0.02 to its left. Choose it by the ground truth's convention for real heads.
     centre_offset : bool
-        The box centres triangulate to the front of the face; move the point back by ``r0``
+        The boxes' points triangulate to the front of the face; move the point back by ``r0``
         along the viewing direction to the head centre (the tracked state and ground truth).
     same_face_distance : float
         For rigs of three or more cameras: matches within this distance (metres) of the best one
@@ -77,6 +86,7 @@ class FaceSearchConfig:
     radius_from_faces: bool = True
     min_radius: float = 0.06
     max_radius: float = 0.15
+    eye_height: float = 0.0
     centre_offset: bool = True
     same_face_distance: float = 0.1
 

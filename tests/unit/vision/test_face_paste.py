@@ -13,6 +13,7 @@ from cuetrack.vision.face_paste import (
     render_head_views,
     textured_background,
 )
+from cuetrack.vision.face_search import FaceSearchConfig, eye_points
 from cuetrack.vision.faces import FaceDetector
 
 
@@ -34,7 +35,8 @@ def test_pasted_face_is_detected_where_it_was_projected(shared_data, rng):
         boxes = FaceDetector(roi_pad=0.0).detect(view, rois=np.array([[200, 120, 300, 260]]))
         assert boxes.shape == (1, 4)
         x, y, w, h = boxes[0]
-        assert np.hypot(x + (w - 1) / 2 - centres[c, 0, 0], y + (h - 1) / 2 - centres[c, 0, 1]) < 3
+        # The face point is the box's eye point (FaceSearchConfig.eye_height above its centre).
+        assert np.linalg.norm(eye_points(boxes, FaceSearchConfig.eye_height)[0] - centres[c, 0]) < 3
         assert abs(w - widths[c, 0]) < 0.15 * widths[c, 0]  # the cascade scales in 10 % steps
     # The background outside the pasted rectangle is untouched.
     np.testing.assert_array_equal(views[0][:40], backgrounds[0][:40])

@@ -13,6 +13,7 @@ from cuetrack.vision.face_paste import face_point_of_head
 from cuetrack.vision.face_search import (
     FaceSearchConfig,
     box_centres,
+    eye_points,
     match_candidates,
     match_faces,
     normalised_widths,
@@ -45,13 +46,16 @@ def trio() -> Rig:
 
 
 def _boxes(rig: Rig, head: np.ndarray, radius: float = RADIUS) -> list[np.ndarray]:
-    """The face box of a head in every camera, rounded to whole pixels like a detector's."""
+    """The face box of a head in every camera, rounded to whole pixels like a detector's.
+
+    The face point projects to the box's eye point, ``eye_height`` box widths above its centre.
+    """
     face = face_point_of_head(rig, head, radius)
     centres, widths, _ = rig.project(face[None], np.array([2 * radius]))
     out = []
     for c in range(rig.n_cameras):
         w = round(widths[c, 0])
-        x, y = centres[c, 0] - (w - 1) / 2
+        x, y = centres[c, 0] + np.array([0.0, FaceSearchConfig.eye_height * w]) - (w - 1) / 2
         out.append(np.array([[round(x), round(y), w, w]], dtype=np.int32))
     return out
 
@@ -69,6 +73,17 @@ def test_one_face_per_camera_triangulates_to_the_head_centre(stereo):
     raw = match_faces(stereo, _boxes(stereo, HEAD), FaceSearchConfig(centre_offset=False))
     assert np.linalg.norm(raw.face_point - face_point_of_head(stereo, HEAD, RADIUS)) < 0.02
     np.testing.assert_allclose(raw.position, raw.face_point)
+
+
+def test_eye_height_triangulates_the_point_above_the_box_centres(stereo):
+    boxes = _boxes(stereo, HEAD)  # placed for the default convention (eye_height 0)
+    centre = match_faces(stereo, boxes, FaceSearchConfig(centre_offset=False))
+    eyes = match_faces(stereo, boxes, FaceSearchConfig(centre_offset=False, eye_height=0.116))
+    width_m = boxes[0][0, 2] * centre.face_point[2] / F  # metres per box width at that depth
+    rise = centre.face_point - eyes.face_point  # y points down: the eye point is higher
+    assert abs(rise[1] - 0.116 * width_m) < 0.002
+    assert abs(rise[0]) < 1e-3 and abs(rise[2]) < 1e-3
+    np.testing.assert_allclose(eye_points(boxes[0], 0.116)[0, 1], box_centres(boxes[0])[0, 1] - 0.116 * boxes[0][0, 2])
 
 
 def test_box_centres_use_integer_pixel_centres():

@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 from cuetrack.interfaces import Frame
+from cuetrack.vision.face_search import FaceSearchConfig, eye_points
 from cuetrack_plugins.triangulation_kalman.params import TriangulationKalmanParams
 from cuetrack_plugins.triangulation_kalman.tracker import TriangulationKalmanTracker
 
@@ -42,7 +43,7 @@ def _nearest_face_widths(rig, position, boxes):
     out = np.full(rig.n_cameras, np.nan)
     for c, b in enumerate(boxes):
         if b is not None and len(b):
-            d = np.linalg.norm(b[:, :2] + (b[:, 2:] - 1) / 2 - centres[c, 0], axis=1) / b[:, 2]
+            d = np.linalg.norm(eye_points(b, FaceSearchConfig.eye_height) - centres[c, 0], axis=1) / b[:, 2]
             out[c] = d.min()
     return out
 

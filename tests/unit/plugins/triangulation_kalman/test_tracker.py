@@ -13,7 +13,7 @@ from cuetrack.geometry.triangulation import triangulate_rays
 from cuetrack.interfaces import Frame, Tracker
 from cuetrack.plugin_host import PluginHost
 from cuetrack.vision.face_paste import render_head_views, textured_background
-from cuetrack.vision.face_search import FaceSearchConfig, box_centres, match_faces
+from cuetrack.vision.face_search import FaceSearchConfig, eye_points, match_faces
 from cuetrack_plugins.triangulation_kalman.params import TriangulationKalmanParams
 from cuetrack_plugins.triangulation_kalman.tracker import (
     TriangulationKalmanTracker,
@@ -143,7 +143,7 @@ def test_raw_mode_is_the_triangulated_detection(stereo_rig, skin_model, sequence
         if not has_face[i]:
             assert match is None and not estimate.has_position and estimate.state == "lost"
             continue
-        centres = np.stack([box_centres(b) for b in match.boxes])  # (C, 1, 2)
+        centres = np.stack([eye_points(b, FaceSearchConfig.eye_height) for b in match.boxes])  # (C, 1, 2)
         np.testing.assert_allclose(estimate.position, triangulate_rays(stereo_rig, centres)[0])
         assert estimate.state == "tracking" and not np.any(np.isfinite(estimate.velocity))
 
