@@ -17,7 +17,6 @@ from cuetrack.vision.face_search import FaceSearch, FaceSearchConfig
 
 N_FRAMES = 40  # about 7 s of the 6 fps recording; the wide pair's drift starts after 2 s
 FPS = 6.0
-FACE_CUE = ["tracker.cues=[skin,body,stereo,face]", "tracker.cue_params.face.max_penalty=4"]
 
 
 @pytest.fixture(scope="module")
@@ -83,11 +82,17 @@ def test_default_tracker_on_cameras_0_1_lands_on_the_face_in_2_and_3(recording):
     assert np.all(widths < 0.35), widths
 
 
-def test_face_cue_tracks_the_wide_close_pair_2_3(recording):
-    """Cameras 2 and 3 (35 degrees apart at the head, 1 m away): the stereo cue's correlation
-    peaks 40 cm behind the head there, the face cue holds the depth (measured-defaults.md, 7)."""
+@pytest.mark.parametrize("surface", ["auto", "plane"])
+def test_default_tracker_holds_the_depth_on_the_wide_close_pair_2_3(recording, surface):
+    """Cameras 2 and 3 (optical axes 22 degrees apart, 35 at the head, 1 m away): compared on a
+    plane, the stereo cue's correlation peaks 40 cm behind the head; on the head's sphere (the
+    ``auto`` choice there) it holds the depth (measured-defaults.md, 7). The plane must fail,
+    or this test no longer tells the two apart."""
     rig, frames = recording([2, 3])
-    positions = _track(rig, frames, [2, 3], FACE_CUE)
+    positions = _track(rig, frames, [2, 3], [f"tracker.cue_params.stereo.surface={surface}"])
     assert np.mean(np.isfinite(positions[:, 0])) > 0.9
     widths = _median_face_widths(rig, positions, frames, [0, 1])
-    assert np.all(widths < 0.6), widths
+    if surface == "auto":
+        assert np.all(widths < 0.6), widths
+    else:
+        assert np.any(widths > 0.6), widths

@@ -321,10 +321,14 @@ def _patch_sample_py(uv0, axes, offsets, width, height, grey, gy0, gx0, gw, valu
     wmax = np.float32(width - 1)
     hmax = np.float32(height - 1)
     zero = np.float32(0.0)
+    dims = offsets.shape[1]
     for p in range(n):
         for k in range(s):
-            u = uv0[p, 0] + offsets[k, 0] * axes[p, 0, 0] + offsets[k, 1] * axes[p, 1, 0]
-            v = uv0[p, 1] + offsets[k, 0] * axes[p, 0, 1] + offsets[k, 1] * axes[p, 1, 1]
+            u = uv0[p, 0]
+            v = uv0[p, 1]
+            for d in range(dims):
+                u += offsets[k, d] * axes[p, d, 0]
+                v += offsets[k, d] * axes[p, d, 1]
             if u >= zero and u <= wmax and v >= zero and v <= hmax:
                 inside[p, k] = True
                 values[p, k] = grey[(int(v + half) - gy0) * gw + int(u + half) - gx0]
@@ -337,18 +341,24 @@ _patch_sample_nb = _jit(_patch_sample_py)
 
 
 def patch_coordinates(uv0: np.ndarray, axes: np.ndarray, offsets: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """``(N, S) float32`` pixel u and v of ``uv0 + o_x * axis_x + o_y * axis_y`` (float32 arithmetic)."""
-    ox, oy = offsets[None, :, 0], offsets[None, :, 1]
-    u = uv0[:, 0:1] + ox * axes[:, 0, 0:1] + oy * axes[:, 1, 0:1]
-    v = uv0[:, 1:2] + ox * axes[:, 0, 1:2] + oy * axes[:, 1, 1:2]
+    """``(N, S) float32`` pixel u and v of ``uv0 + sum_d o_d * axis_d`` (float32 arithmetic).
+
+    ``axes`` (N, D, 2): the pixel vectors of the patch's D unit offsets (D = 2: a plane; 3: a
+    third, depth axis); ``offsets`` (S, D).
+    """
+    u = uv0[:, 0:1].copy()
+    v = uv0[:, 1:2].copy()
+    for d in range(offsets.shape[1]):  # in order, as the compiled loop adds them
+        u = u + offsets[None, :, d] * axes[:, d, 0:1]
+        v = v + offsets[None, :, d] * axes[:, d, 1:2]
     return u, v
 
 
 def patch_box(uv0: np.ndarray, axes: np.ndarray, offsets: np.ndarray, width: int, height: int) -> tuple[int, int, int, int] | None:
     """``(y0, y1, x0, x1)`` covering every in-image patch sample, or None if no patch meets the image.
 
-    ``uv0`` (N, 2) float32 patch centres, ``axes`` (N, 2, 2) float32 pixel vectors of the patch's
-    x and y unit offsets, ``offsets`` (S, 2) float32. A sample is inside when
+    ``uv0`` (N, 2) float32 patch centres, ``axes`` (N, D, 2) float32 pixel vectors of the patch's
+    D unit offsets, ``offsets`` (S, D) float32. A sample is inside when
     ``0 <= u <= width - 1`` and ``0 <= v <= height - 1``; its pixel is ``int(u + 0.5)``.
     The box is the union of each patch's bounding box (from the offsets' extremes, plus a pixel
     for rounding) over the patches that meet the image: O(N), not O(N S), and a superset of
@@ -359,10 +369,12 @@ def patch_box(uv0: np.ndarray, axes: np.ndarray, offsets: np.ndarray, width: int
     a = axes.astype(np.float64)
     bounds = []
     for d in range(2):  # u, then v
-        along_x = np.stack([omin[0] * a[:, 0, d], omax[0] * a[:, 0, d]])
-        along_y = np.stack([omin[1] * a[:, 1, d], omax[1] * a[:, 1, d]])
-        lo = uv0[:, d] + along_x.min(axis=0) + along_y.min(axis=0)
-        hi = uv0[:, d] + along_x.max(axis=0) + along_y.max(axis=0)
+        lo = uv0[:, d].astype(np.float64)
+        hi = lo.copy()
+        for k in range(offsets.shape[1]):
+            along = np.stack([omin[k] * a[:, k, d], omax[k] * a[:, k, d]])
+            lo = lo + along.min(axis=0)
+            hi = hi + along.max(axis=0)
         bounds.append((lo, hi))
     (ulo, uhi), (vlo, vhi) = bounds
     with np.errstate(invalid="ignore"):
@@ -476,6 +488,7 @@ def _pair_ncc_py(uv0a, axa, ga, gya, gxa, gwa, wa, ha, uv0b, axb, gb, gyb, gxb, 
     wamax, hamax = np.float32(wa - 1), np.float32(ha - 1)
     wbmax, hbmax = np.float32(wb - 1), np.float32(hb - 1)
     size = offsets.shape[0]
+    dims = offsets.shape[1]
     va = np.empty(size, np.float32)
     vb = np.empty(size, np.float32)
     for p in range(n):
@@ -484,14 +497,18 @@ def _pair_ncc_py(uv0a, axa, ga, gya, gxa, gwa, wa, ha, uv0b, axb, gb, gyb, gxb, 
             sa = 0.0
             sb = 0.0
             for k in range(starts[q], stops[q]):
-                ox = offsets[k, 0]
-                oy = offsets[k, 1]
-                ua = uv0a[p, 0] + ox * axa[p, 0, 0] + oy * axa[p, 1, 0]
-                wva = uv0a[p, 1] + ox * axa[p, 0, 1] + oy * axa[p, 1, 1]
+                ua = uv0a[p, 0]
+                wva = uv0a[p, 1]
+                ub = uv0b[p, 0]
+                wvb = uv0b[p, 1]
+                for d in range(dims):
+                    o = offsets[k, d]
+                    ua += o * axa[p, d, 0]
+                    wva += o * axa[p, d, 1]
+                    ub += o * axb[p, d, 0]
+                    wvb += o * axb[p, d, 1]
                 if not (ua >= zero and ua <= wamax and wva >= zero and wva <= hamax):
                     continue
-                ub = uv0b[p, 0] + ox * axb[p, 0, 0] + oy * axb[p, 1, 0]
-                wvb = uv0b[p, 1] + ox * axb[p, 0, 1] + oy * axb[p, 1, 1]
                 if not (ub >= zero and ub <= wbmax and wvb >= zero and wvb <= hbmax):
                     continue
                 a = ga[(int(wva + half) - gya) * gwa + int(ua + half) - gxa]

@@ -7,8 +7,11 @@ one (about 18 px per metre at 2.5 m with a 20 cm baseline), which is still on sk
 together measure depth: at the true 3D position, the surface around the head is the same surface
 in both images; at a wrong depth the two cameras look at different things.
 
-For every particle a small grid of 3D points is laid on a plane through the head centre, facing
-the cameras (and a second grid on the torso below it). The grid is projected into each camera and
+For every particle a small grid of 3D points is laid on the head (and a second grid on the torso
+below it): on a plane through the head centre facing the cameras, or, for cameras that look from
+directions far apart, on the camera-facing half of the head's sphere, so that both cameras sample
+the same points of the face (``surface``; on a plane the views 30 degrees apart compare points
+half a head radius apart, and a wrong depth can correlate better). The grid is projected into each camera and
 the grey values there are sampled from a blurred copy of the image (computed once per frame). The
 score of a camera pair is the normalised cross-correlation (NCC) of the two sample vectors, and the
 log likelihood is ``sharpness * (ncc - 1)`` summed over camera pairs, plus a Gaussian prior on the
@@ -19,6 +22,7 @@ Everything is vectorised over particles x samples; nothing loops over particles.
 
 from __future__ import annotations
 
+import logging
 from itertools import combinations
 
 import cv2
@@ -30,6 +34,33 @@ from cuetrack.interfaces import Frame, ParticleViews, TargetInfo
 from cuetrack.state import POSITION, RADIUS
 from cuetrack.vision import kernels
 from cuetrack_plugins.stereo.params import StereoCueParams
+
+SURFACES = ("auto", "plane", "sphere")
+log = logging.getLogger(__name__)
+
+
+def largest_view_angle(rig: Rig) -> float:
+    """The largest angle (degrees) between two cameras' optical axes."""
+    axes = [rig.R[c].T @ np.array([0.0, 0.0, 1.0]) for c in range(rig.n_cameras)]
+    cosines = [float(np.clip(a @ b, -1.0, 1.0)) for a, b in combinations(axes, 2)]
+    return float(np.degrees(np.arccos(min(cosines)))) if cosines else 0.0
+
+
+def resolve_surface(rig: Rig, surface: str, sphere_above_deg: float) -> str:
+    """``plane`` or ``sphere``: ``auto`` is the sphere when the cameras look more than
+    ``sphere_above_deg`` apart.
+
+    A point a head radius in front of the centre's plane is seen by two cameras an angle
+    ``a`` apart shifted against the plane by about ``r sin(a)``: 0.1 head radii at 5 degrees
+    (the plane compares the same surface), half a head radius at 30 (it compares different
+    points of the face, and another depth can correlate better).
+    """
+    if surface != "auto":
+        return surface
+    angle = largest_view_angle(rig)
+    chosen = "sphere" if angle > sphere_above_deg else "plane"
+    log.info("stereo cue: cameras up to %.1f degrees apart: %s surface", angle, chosen)
+    return chosen
 
 
 class StereoConsistencyCue:
@@ -44,23 +75,38 @@ class StereoConsistencyCue:
             raise ConfigError(f"tracker.cue_params.stereo.sharpness must be >= 0, got {params.sharpness}")
         if not 0.0 < params.min_valid <= 1.0:
             raise ConfigError(f"tracker.cue_params.stereo.min_valid must be in (0, 1], got {params.min_valid}")
-        self.rig = rig
         self.params = params
+        if params.surface not in SURFACES:
+            raise ConfigError(f"tracker.cue_params.stereo.surface = {params.surface!r}: expected one of {', '.join(SURFACES)}")
+        self.rig = rig
+        self.surface = resolve_surface(rig, params.surface, params.sphere_above_deg)
         g = np.linspace(-1.0, 1.0, params.grid)
         gx, gy = np.meshgrid(g, g)
-        offsets = [np.stack([gx.ravel(), gy.ravel()], axis=1) * params.head_extent]
+        gx, gy = gx.ravel(), gy.ravel()
+        zeros = np.zeros_like(gx)
+        if self.surface == "sphere":
+            # The camera-facing half of the head's sphere: the grid points inside the head's
+            # disk, each lifted towards the cameras to the sphere's surface (depth in head radii).
+            rho2 = (gx**2 + gy**2) * params.head_extent**2
+            keep = rho2 <= 1.0 + 1e-9
+            head = np.stack([gx[keep] * params.head_extent, gy[keep] * params.head_extent,
+                             np.sqrt(np.maximum(1.0 - rho2[keep], 0.0))], axis=1)
+        else:
+            head = np.stack([gx * params.head_extent, gy * params.head_extent, zeros], axis=1)
+        offsets = [head]
         if params.torso:
             # Torso square of side 2r' centred 2r' below the head centre (Eq. 16), in head radii.
-            offsets.append(np.stack([gx.ravel(), gy.ravel() + 2.0], axis=1))
-        self.patch_offsets = offsets  # list of (S, 2) in head radii, image-plane axes x right, y down
+            offsets.append(np.stack([gx, gy + 2.0, zeros], axis=1))
+        # list of (S, 3) in head radii: image-plane x right, y down, and towards the cameras.
+        self.patch_offsets = offsets
         self.offsets = np.concatenate(offsets, axis=0).astype(np.float32)
         bounds = np.cumsum([0] + [o.shape[0] for o in offsets])
         self.patch_slices = [slice(int(a), int(b)) for a, b in zip(bounds[:-1], bounds[1:])]
         self.pairs = list(combinations(range(rig.n_cameras), 2))
         self._frame_axes = self._patch_axes()
 
-    def _patch_axes(self) -> tuple[np.ndarray, np.ndarray]:
-        """Right and down unit vectors of a plane facing the cameras (reference frame)."""
+    def _patch_axes(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Right, down and towards-the-cameras unit vectors of a plane facing the cameras (reference frame)."""
         # The mean optical axis of all cameras, in reference coordinates.
         forward = np.mean([self.rig.R[c].T @ np.array([0.0, 0.0, 1.0]) for c in range(self.rig.n_cameras)], axis=0)
         forward /= np.linalg.norm(forward)
@@ -68,32 +114,34 @@ class StereoConsistencyCue:
         right = np.cross(down_ref, forward)
         right /= np.linalg.norm(right)
         down = np.cross(forward, right)
-        return right, down
+        return right, down, -forward
 
     def start(self, frame: Frame, views: ParticleViews, target: TargetInfo) -> None:
         """Nothing to capture: the cue compares cameras with each other, frame by frame."""
 
     def patch_geometry(self, views: ParticleViews, cam: int) -> tuple[np.ndarray, np.ndarray]:
-        """Every particle's patch frame in camera ``cam``: centres ``(N, 2)`` and axes ``(N, 2, 2)``.
+        """Every particle's patch frame in camera ``cam``: centres ``(N, 2)`` and axes ``(N, 3, 2)``.
 
         The patches are small (a head), so the projection is linearised at each particle's
-        projected centre: two extra projections of N points per camera instead of N x S
-        (lens distortion hardly changes across a head). ``axes[:, 0]`` and ``axes[:, 1]`` are
-        the pixel vectors of one head radius along the patch's right and down directions; a
-        sample at offset ``(ox, oy)`` (head radii) lies at ``centre + ox * axes[:, 0] + oy * axes[:, 1]``.
-        Both float32.
+        projected centre: three extra projections of N points per camera instead of N x S
+        (lens distortion hardly changes across a head). ``axes[:, 0]``, ``axes[:, 1]`` and
+        ``axes[:, 2]`` are the pixel vectors of one head radius to the right, down and towards
+        the cameras; a sample at offset ``(ox, oy, oz)`` (head radii) lies at
+        ``centre + ox * axes[:, 0] + oy * axes[:, 1] + oz * axes[:, 2]``. Both float32. The
+        third axis is what makes the two cameras see a point in front of the centre at
+        different places (its disparity); it is zero for the plane surface's samples.
         """
         states = views.states
-        right, down = self._frame_axes
+        right, down, towards = self._frame_axes
         r = states[:, RADIUS, None]
         pos = states[:, POSITION]
         camera = self.rig.cameras[cam]
         uv0 = views.centres[cam]  # (N, 2)
-        both = np.concatenate([pos + r * right, pos + r * down])
-        uv_rd, _ = camera.project(self.rig.to_camera(both, cam))
+        ends = np.concatenate([pos + r * right, pos + r * down, pos + r * towards])
+        uv_ends, _ = camera.project(self.rig.to_camera(ends, cam))
         n = pos.shape[0]
-        axes = np.stack([uv_rd[:n] - uv0, uv_rd[n:] - uv0], axis=1).astype(np.float32)  # (N, 2, 2)
-        return np.ascontiguousarray(uv0, dtype=np.float32), axes
+        axes = np.stack([uv_ends[:n] - uv0, uv_ends[n : 2 * n] - uv0, uv_ends[2 * n :] - uv0], axis=1)
+        return np.ascontiguousarray(uv0, dtype=np.float32), axes.astype(np.float32)  # (N, 3, 2)
 
     def sample_pixels(self, views: ParticleViews, cam: int) -> np.ndarray:
         """Pixel positions of every particle's patch samples in camera ``cam``: ``(N, S, 2) float32``."""

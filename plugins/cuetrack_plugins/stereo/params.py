@@ -13,6 +13,14 @@ class StereoCueParams:
     """Samples per side of each patch (grid x grid points)."""
     head_extent: float = 1.0
     """Half-size of the head patch in head radii."""
+    surface: str = "auto"
+    """Where the head patch's samples lie: ``plane``, a square on the plane through the head
+    centre facing the cameras; ``sphere``, the grid points inside the head's disk lifted onto
+    the camera-facing half of the head's sphere (what the cameras see of a round head);
+    ``auto``, the sphere when two cameras' optical axes are more than ``sphere_above_deg``
+    apart, else the plane (measured: docs/explanation/measured-defaults.md, section 7)."""
+    sphere_above_deg: float = 10.0
+    """``auto``: the angle between optical axes above which the sphere is used."""
     torso: bool = True
     """Also compare a patch on the torso, two head radii below the head centre (Eq. 16's region)."""
     sharpness: float = 12.0

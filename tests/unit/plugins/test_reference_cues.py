@@ -65,8 +65,8 @@ def particles(head, radius, n=120, seed=7):
     return states
 
 
-def build(name, rig):
-    return BuildContext(PluginHost().registry, rig=rig).build("cue", name, {})
+def build(name, rig, params=None):
+    return BuildContext(PluginHost().registry, rig=rig).build("cue", name, params or {})
 
 
 def target_of(rig, head, radius):
@@ -136,11 +136,12 @@ def test_results_do_not_depend_on_the_converted_region(scene, kernel_path, name,
     assert frame_bins_lazy(restricted, 0, binning).box != (0, images[0].shape[0], 0, images[0].shape[1]) or name == "stereo"
 
 
-def test_stereo_cue_same_with_both_kernel_paths(scene, monkeypatch):
+@pytest.mark.parametrize("surface", ["plane", "sphere"])
+def test_stereo_cue_same_with_both_kernel_paths(scene, monkeypatch, surface):
     if not kernels.HAVE_NUMBA:
         pytest.skip("numba is not installed (optional extra 'fast')")
     rig, images, head, radius = scene
-    cue = build("stereo", rig)
+    cue = build("stereo", rig, {"surface": surface})
     states = particles(head, radius)
     results = []
     for enabled in (True, False):
