@@ -10,10 +10,10 @@ in both images; at a wrong depth the two cameras look at different things.
 For every particle a small grid of 3D points is laid on the head (and a second grid on the torso
 below it): on a plane through the head centre facing the cameras, or, for cameras that look from
 directions far apart, on the camera-facing half of the head's sphere, so that both cameras sample
-the same points of the face (``surface``; on a plane the views 30 degrees apart compare points
-half a head radius apart, and a wrong depth can correlate better). The grid is projected into each camera and
-the grey values there are sampled from a blurred copy of the image (computed once per frame). The
-score of a camera pair is the normalised cross-correlation (NCC) of the two sample vectors, and the
+the same points of the face (``surface``; on a plane, views 30 degrees apart compare points half
+a head radius apart, and a wrong depth can correlate better). The grid is projected into each
+camera and the grey values there are sampled from a blurred copy of the image (computed once per
+frame). The score of a camera pair is the normalised cross-correlation (NCC) of the two sample vectors, and the
 log likelihood is ``sharpness * (ncc - 1)`` summed over camera pairs, plus a Gaussian prior on the
 head radius (which the colour cues do not constrain either).
 
@@ -76,6 +76,8 @@ class StereoConsistencyCue:
         if not 0.0 < params.min_valid <= 1.0:
             raise ConfigError(f"tracker.cue_params.stereo.min_valid must be in (0, 1], got {params.min_valid}")
         self.params = params
+        if not params.sphere_above_deg >= 0:
+            raise ConfigError(f"tracker.cue_params.stereo.sphere_above_deg must be >= 0, got {params.sphere_above_deg}")
         if params.surface not in SURFACES:
             raise ConfigError(f"tracker.cue_params.stereo.surface = {params.surface!r}: expected one of {', '.join(SURFACES)}")
         self.rig = rig
@@ -97,9 +99,11 @@ class StereoConsistencyCue:
         if params.torso:
             # Torso square of side 2r' centred 2r' below the head centre (Eq. 16), in head radii.
             offsets.append(np.stack([gx, gy + 2.0, zeros], axis=1))
-        # list of (S, 3) in head radii: image-plane x right, y down, and towards the cameras.
-        self.patch_offsets = offsets
-        self.offsets = np.concatenate(offsets, axis=0).astype(np.float32)
+        # list of (S, D) in head radii: image-plane x right, y down and (sphere) towards the
+        # cameras; the plane has no depth offsets, so it keeps D = 2 (two axes per particle).
+        self.dims = 3 if self.surface == "sphere" else 2
+        self.patch_offsets = [o[:, : self.dims] for o in offsets]
+        self.offsets = np.concatenate(self.patch_offsets, axis=0).astype(np.float32)
         bounds = np.cumsum([0] + [o.shape[0] for o in offsets])
         self.patch_slices = [slice(int(a), int(b)) for a, b in zip(bounds[:-1], bounds[1:])]
         self.pairs = list(combinations(range(rig.n_cameras), 2))
@@ -120,16 +124,16 @@ class StereoConsistencyCue:
         """Nothing to capture: the cue compares cameras with each other, frame by frame."""
 
     def patch_geometry(self, views: ParticleViews, cam: int) -> tuple[np.ndarray, np.ndarray]:
-        """Every particle's patch frame in camera ``cam``: centres ``(N, 2)`` and axes ``(N, 3, 2)``.
+        """Every particle's patch frame in camera ``cam``: centres ``(N, 2)`` and axes ``(N, D, 2)``.
 
         The patches are small (a head), so the projection is linearised at each particle's
-        projected centre: three extra projections of N points per camera instead of N x S
-        (lens distortion hardly changes across a head). ``axes[:, 0]``, ``axes[:, 1]`` and
-        ``axes[:, 2]`` are the pixel vectors of one head radius to the right, down and towards
-        the cameras; a sample at offset ``(ox, oy, oz)`` (head radii) lies at
-        ``centre + ox * axes[:, 0] + oy * axes[:, 1] + oz * axes[:, 2]``. Both float32. The
-        third axis is what makes the two cameras see a point in front of the centre at
-        different places (its disparity); it is zero for the plane surface's samples.
+        projected centre: D extra projections of N points per camera instead of N x S (lens
+        distortion hardly changes across a head). ``axes[:, 0]``, ``axes[:, 1]`` (and, for the
+        sphere, ``axes[:, 2]``) are the pixel vectors of one head radius to the right, down (and
+        towards the cameras); a sample at offset ``(ox, oy[, oz])`` (head radii) lies at
+        ``centre + ox * axes[:, 0] + oy * axes[:, 1] [+ oz * axes[:, 2]]``. Both float32. The
+        depth axis is what makes two cameras see a point in front of the centre at different
+        places (its disparity).
         """
         states = views.states
         right, down, towards = self._frame_axes
@@ -137,11 +141,12 @@ class StereoConsistencyCue:
         pos = states[:, POSITION]
         camera = self.rig.cameras[cam]
         uv0 = views.centres[cam]  # (N, 2)
-        ends = np.concatenate([pos + r * right, pos + r * down, pos + r * towards])
+        directions = (right, down, towards)[: self.dims]
+        ends = np.concatenate([pos + r * d for d in directions])
         uv_ends, _ = camera.project(self.rig.to_camera(ends, cam))
         n = pos.shape[0]
-        axes = np.stack([uv_ends[:n] - uv0, uv_ends[n : 2 * n] - uv0, uv_ends[2 * n :] - uv0], axis=1)
-        return np.ascontiguousarray(uv0, dtype=np.float32), axes.astype(np.float32)  # (N, 3, 2)
+        axes = np.stack([uv_ends[k * n : (k + 1) * n] - uv0 for k in range(self.dims)], axis=1)
+        return np.ascontiguousarray(uv0, dtype=np.float32), axes.astype(np.float32)  # (N, D, 2)
 
     def sample_pixels(self, views: ParticleViews, cam: int) -> np.ndarray:
         """Pixel positions of every particle's patch samples in camera ``cam``: ``(N, S, 2) float32``."""

@@ -70,5 +70,6 @@ def test_auto_surface_is_the_sphere_for_cameras_far_apart_only():
     cam = wide.cameras[0]
     parallel = Rig.stereo(cam, cam, np.eye(3), np.array([-0.2, 0.0, 0.0]))
     assert largest_view_angle(parallel) == 0.0 and _cue(parallel).surface == "plane"
+    assert _cue(parallel).offsets.shape[1] == 2 and _cue(wide).offsets.shape[1] == 3
     assert _cue(parallel, surface="sphere").surface == "sphere"
     assert _cue(wide, sphere_above_deg=30.0).surface == "plane"
