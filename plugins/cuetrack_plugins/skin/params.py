@@ -21,10 +21,10 @@ class SkinCueParams:
     stay on the face rather than hair and background at the head's outline."""
     face_drop: float = 0.0
     """Centre of the sampled disk below the projected head centre, in projected head radii: the
-    face is the lower part of a head (hair above it). Measured, not yet the default: it removes
-    the rendered heads' 2-3 cm height bias and moves the real recording's estimate from low on
-    the face to the face box's centre, but 0.4 loses ``fast`` and 0.6 brings ``occlusion`` to
-    10 cm (docs/explanation/measured-defaults.md, section 7)."""
+    face is the lower part of a head (hair above it). Measured, not the default: it removes the
+    rendered heads' 2-3 cm height bias and moves the real recording's estimate from low on the
+    face to the face box's centre, but 0.4 loses ``fast`` and 0.6 loses the head on the real
+    recording's wide camera pair (docs/explanation/measured-defaults.md, section 7)."""
     floor: float = 1e-4
     """Probability floor, so that log never sees 0 (the sum-1 histogram's uniform density is
     1/960 = 0.001); also the value of particles a camera cannot see."""
