@@ -96,6 +96,10 @@ class Rig:
         """``(3,)`` centre of camera ``cam`` in reference coordinates: ``-R^T T``."""
         return -self.R[cam].T @ self.T[cam]
 
+    def optical_axis(self, cam: int) -> np.ndarray:
+        """``(3,)`` unit viewing direction of camera ``cam`` in reference coordinates: ``R^T e_z``."""
+        return self.R[cam][2].copy()
+
     def project(
         self, points: np.ndarray, radii: np.ndarray | None = None, margin: float = 0.0
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -26,10 +26,6 @@ VISIBILITY_FILE = "visibility.csv"
 VISIBILITY_HEADER = "frame,visible_left,visible_right,pixels_left,pixels_right,facing"
 
 
-def _progress_bar(total: int, desc: str, enabled: bool) -> Any:
-    return progress_bar(total=total, enabled=enabled, desc=desc, unit="frame")
-
-
 def render_sequence(
     config: SimulateConfig | SimulatedSource,
     out_dir: str | os.PathLike[str],
@@ -76,7 +72,7 @@ def render_sequence(
         source = SimulatedSource(config)
     out = Path(out_dir)
     show = config.progress if progress is None else progress
-    bar = _progress_bar(len(source), f"rendering {source.name}", show)
+    bar = progress_bar(total=len(source), enabled=show, desc=f"rendering {source.name}", unit="frame")
     missing: list[Path] = []
     rows = [VISIBILITY_HEADER]
     try:

@@ -16,8 +16,6 @@ import numpy as np
 from cuetrack.geometry.rig import Rig
 from cuetrack.vision.face_search_config import FaceSearchConfig
 
-EYE_HEIGHT = FaceSearchConfig.eye_height  # the detectors' convention, shared with the pasted faces
-
 
 @dataclass(frozen=True, eq=False)
 class FaceTemplate:
@@ -106,7 +104,7 @@ def render_face_views(
     face_point: np.ndarray,
     face_width_m: float,
     backgrounds: list[np.ndarray],
-    eye_height: float = EYE_HEIGHT,
+    eye_height: float = FaceSearchConfig.eye_height,
 ) -> list[np.ndarray]:
     """Paste the face into every camera's background as seen from a 3D point.
 

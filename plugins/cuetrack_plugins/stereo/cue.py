@@ -41,7 +41,7 @@ log = logging.getLogger(__name__)
 
 def largest_view_angle(rig: Rig) -> float:
     """The largest angle (degrees) between two cameras' optical axes."""
-    axes = [rig.R[c].T @ np.array([0.0, 0.0, 1.0]) for c in range(rig.n_cameras)]
+    axes = [rig.optical_axis(c) for c in range(rig.n_cameras)]
     cosines = [float(np.clip(a @ b, -1.0, 1.0)) for a, b in combinations(axes, 2)]
     return float(np.degrees(np.arccos(min(cosines)))) if cosines else 0.0
 
@@ -112,7 +112,7 @@ class StereoConsistencyCue:
     def _patch_axes(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Right, down and towards-the-cameras unit vectors of a plane facing the cameras (reference frame)."""
         # The mean optical axis of all cameras, in reference coordinates.
-        forward = np.mean([self.rig.R[c].T @ np.array([0.0, 0.0, 1.0]) for c in range(self.rig.n_cameras)], axis=0)
+        forward = np.mean([self.rig.optical_axis(c) for c in range(self.rig.n_cameras)], axis=0)
         forward /= np.linalg.norm(forward)
         down_ref = np.mean([self.rig.R[c].T @ np.array([0.0, 1.0, 0.0]) for c in range(self.rig.n_cameras)], axis=0)
         right = np.cross(down_ref, forward)

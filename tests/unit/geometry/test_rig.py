@@ -82,6 +82,10 @@ def test_camera_centre_maps_to_the_origin(rvec, tvec):
     np.testing.assert_allclose(rig.to_camera(centre[None], 1)[0], 0.0, atol=1e-12)
     np.testing.assert_allclose(centre, -rotation(rvec).T @ np.asarray(tvec), atol=1e-12)
     np.testing.assert_array_equal(rig.camera_centre(0), np.zeros(3))
+    # A point along the optical axis lies straight ahead of the camera (its camera x = y = 0).
+    ahead = rig.to_camera((centre + 2.0 * rig.optical_axis(1))[None], 1)[0]
+    np.testing.assert_allclose(ahead, [0.0, 0.0, 2.0], atol=1e-9)
+    np.testing.assert_allclose(rig.optical_axis(0), [0.0, 0.0, 1.0])
 
 
 def test_stereo_baseline(parallel_rig):
