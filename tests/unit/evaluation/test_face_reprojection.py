@@ -8,7 +8,12 @@ import numpy as np
 from cuetrack.evaluation.face_reprojection import nearest_face_distances
 from cuetrack.geometry.camera import Camera
 from cuetrack.geometry.rig import Rig
-from cuetrack.vision.face_paste import FaceTemplate, face_point_of_head, render_head_views, textured_background
+from cuetrack.vision.face_paste import (
+    FaceTemplate,
+    face_point_of_head,
+    render_head_views,
+    textured_background,
+)
 from cuetrack.vision.face_search import FaceSearch, FaceSearchConfig
 from cuetrack.vision.faces import FaceDetector
 
