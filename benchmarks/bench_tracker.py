@@ -4,6 +4,7 @@
     python benchmarks/bench_tracker.py                      # 100..6400 particles x 320x240..1280x720
     python benchmarks/bench_tracker.py --json out.json      # also write every row as JSON
     python benchmarks/bench_tracker.py --kernels both       # compiled (numba) and numpy kernels
+    python benchmarks/bench_tracker.py --refine-cues ''     # other cues (also --cues a,b,c)
 
 Frames of the simulator's ``walk`` scene are rendered first (not timed). The tracker starts on
 the first frame and then steps through the rest; every step gets a fresh frame (empty cache),
@@ -97,9 +98,21 @@ def render(width: int, height: int, n_frames: int, seed: int = 0) -> tuple[Simul
     return source, list(source)
 
 
+TRACKER_OVERRIDES: dict = {}
+"""``--cues`` / ``--refine-cues``: tracker parameters other than its defaults."""
+
+
+def stages(tracker=None) -> tuple[str, ...]:
+    """The timed stages: :data:`STAGES` with the tracker's other cues after the stereo cue."""
+    names = [c.name for c in [*tracker.cues, *getattr(tracker, "refine_cues", [])]] if tracker is not None else []
+    extra = tuple(dict.fromkeys(c for c in names if c not in STAGES))
+    return STAGES[:4] + extra + STAGES[4:]
+
+
 def build_tracker(host, source, n_particles: int, seed: int = 0):
     context = BuildContext(registry=host.registry, rig=source.rig, seed=seed)
-    return context.build("tracker", "particle_filter", {"n_particles": n_particles}, path="tracker")
+    params = {"n_particles": n_particles, **TRACKER_OVERRIDES}
+    return context.build("tracker", "particle_filter", params, path="tracker")
 
 
 def fresh(frame: Frame, index: int | None = None, timestamp: float | None = None) -> Frame:
@@ -149,7 +162,7 @@ def instrument(tracker, clock: StageClock):
     original_propagate = motion.propagate
     motion.propagate = clock.wrap("motion", original_propagate)
     undo.append(lambda: setattr(motion, "propagate", original_propagate))
-    for cue in tracker.cues:
+    for cue in [*tracker.cues, *tracker.refine_cues]:
         original = cue.log_likelihood
         cue.log_likelihood = clock.wrap(cue.name, original)
         undo.append(lambda cue=cue, original=original: setattr(cue, "log_likelihood", original))
@@ -191,9 +204,10 @@ def bench_step(host, source, frames, n_particles: int, repeats: int) -> dict:
             restore()
         steps = len(rest)
         row = {"ms_step": 1000 * total / steps}
-        for stage in STAGES[:-1]:
+        timed = stages(tracker)
+        for stage in timed[:-1]:
             row[f"ms_{stage}"] = 1000 * clock.seconds.get(stage, 0.0) / steps
-        row["ms_bookkeeping"] = row["ms_step"] - sum(row[f"ms_{s}"] for s in STAGES[:-1])
+        row["ms_bookkeeping"] = row["ms_step"] - sum(row[f"ms_{s}"] for s in timed[:-1])
         passes.append(row)
     out = {k: statistics.median(p[k] for p in passes) for k in passes[0]}
     out["fps"] = 1000.0 / out["ms_step"]
@@ -291,8 +305,14 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--kernels", choices=("auto", "numpy", "both"), default="auto", help="compiled loops (numba when installed), numpy twins, or both")
     parser.add_argument("--memory-steps", type=int, default=None, help="frames of the long run (default 10000, quick 1000)")
     parser.add_argument("--json", default=None, help="write all rows to this JSON file")
+    parser.add_argument("--cues", default=None, help="comma list of the tracker's cues (default: the tracker's own)")
+    parser.add_argument("--refine-cues", default=None, help="comma list of its refining cues ('' for none; default: the tracker's own)")
     args = parser.parse_args(argv)
     quick = args.quick
+    if args.cues:
+        TRACKER_OVERRIDES["cues"] = args.cues.split(",")
+    if args.refine_cues is not None:
+        TRACKER_OVERRIDES["refine_cues"] = [c for c in args.refine_cues.split(",") if c]
     particles = [int(v) for v in (args.particles or ("100,400,1600" if quick else "100,400,1600,6400")).split(",")]
     sizes = [tuple(int(v) for v in s.split("x")) for s in (args.sizes or ("320x240,640x480" if quick else "320x240,640x480,1280x720")).split(",")]
     n_frames = args.frames or (12 if quick else 40)
@@ -333,8 +353,9 @@ def main(argv: list[str] | None = None) -> None:
     source, frames = rendered[sizes[0]]
     memory = {"size": f"{sizes[0][0]}x{sizes[0][1]}", "particles": 400, **bench_memory(host, source, frames, 400, memory_steps)}
 
+    timed_stages = stages(build_tracker(host, source, 400))
     print_table("Tracking step (CPU ms per frame, exclusive per stage; two cameras)", step_rows,
-                ["kernels", "size", "particles", "fps", "ms_step", *[f"ms_{s}" for s in STAGES]])
+                ["kernels", "size", "particles", "fps", "ms_step", *[f"ms_{s}" for s in timed_stages]])
     print_table("Per-particle reference (calcHist/compareHist loop) vs production skin+body, same particles", ref_rows,
                 ["kernels", "size", "particles", "ms_ref_skin_body", "ms_prod_skin_body", "ratio_skin_body", "ms_step_ref", "ratio_step", "max_abs_diff"])
     print_table("Detection phase (skin regions + Viola-Jones, both cameras)", detect_rows, ["size", "ms_detect", "found"])

@@ -32,7 +32,7 @@ CUE_NAMES = REGISTRY.names("cue")
 # motion) are not checked for it.
 IMAGE_PLANE = "image-plane"  # 0.5 m left, right, up and down: the head moves in the images
 DEPTH = "depth"  # 0.5 m nearer and farther: the head moves along the cameras' axes
-LOCALISING_CUES = {"skin": IMAGE_PLANE, "body": IMAGE_PLANE, "stereo": DEPTH}
+LOCALISING_CUES = {"skin": IMAGE_PLANE, "body": IMAGE_PLANE, "stereo": DEPTH, "outline": IMAGE_PLANE}
 # The stereo cue compares cameras with each other: it fixes depth, but a particle on the shirt at
 # the right depth is as consistent as one on the head, so it is not marked for the image plane.
 DISPLACEMENTS_M = {

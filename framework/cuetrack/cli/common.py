@@ -288,8 +288,9 @@ def check_config(cfg: Any) -> None:
     name = tracker.get("_name")
     if name:
         registry.get("tracker", str(name))
-    for cue in tracker.get("cues", None) or []:
-        registry.get("cue", str(cue))
+    for key in ("cues", "refine_cues"):
+        for cue in tracker.get(key, None) or []:
+            registry.get("cue", str(cue))
     for kind in ("motion", "initialiser", "resampler"):
         value = tracker.get(kind, None)
         if isinstance(value, str):

@@ -5,7 +5,8 @@ Phases (the paper's Sec. 6 two-phase system, plus loss):
 ``detecting``
     The initialiser looks for the person every frame; no estimate.
 ``tracking``
-    Propagate (motion model), weight (sum of the cues' log likelihoods, Eqs. 11, 19), estimate
+    Propagate (motion model), weight (sum of the cues' log likelihoods, Eqs. 11, 19), refine
+    (the ``refine_cues`` in annealed layers, unless the step's evidence is low), estimate
     (weighted mean, Eq. 25), resample when N_eff drops below the threshold (Eq. 6).
 ``lost``
     The frame on which the loss criterion fired; the next frame is ``detecting`` again. While
@@ -95,6 +96,17 @@ class ParticleFilterSettings:
     """How far (natural log units) below the lost track's evidence level a candidate may score."""
     reacquire_candidates: int = 4
     """Most candidates scored per frame."""
+    refine_layers: int = 3
+    """Annealing layers of the ``refine_cues`` (see :meth:`ParticleFilterTracker._refine`)."""
+    refine_jitter_m: float = 0.03
+    """Standard deviation (m) of the head position's jitter before the first refining layer; each
+    later layer jitters less (``(1 - beta)`` of it, ``beta`` the previous layer's exponent), and
+    the radius gets a quarter of the position's."""
+    refine_velocity_gain: float = 0.3
+    """Share of the refinement's shift of the cloud's mean (per second of the step) added to every
+    particle's velocity, as an alpha-beta filter's beta: the main cues select velocities that
+    move the head towards where they prefer it, the refinement moves it back each step, and
+    without this the velocities keep that pull (0.4 m/s on ``walk``); 0: velocities untouched."""
 
 
 @dataclass
@@ -111,6 +123,10 @@ class ParticleFilterParams(ParticleFilterSettings):
     motion: str = "constant_velocity"
     initialiser: str = "face_detection"
     cues: list[str] = field(default_factory=lambda: ["skin", "body", "stereo"])
+    refine_cues: list[str] = field(default_factory=lambda: ["outline"])
+    """Cues that weigh the cloud after ``cues``, in ``refine_layers`` annealed layers: for a cue
+    far sharper than the predicted cloud (the head's outline), which weighed with the others
+    would leave almost all weight on one particle. Empty: one layer of ``cues`` (the paper)."""
     cue_params: Any = None
     motion_params: Any = None
     initialiser_params: Any = None
@@ -144,6 +160,7 @@ class ParticleFilterTracker:
         initialiser: Initialiser,
         resampler: Resampler,
         rng: np.random.Generator,
+        refine_cues: list[Cue] | tuple[Cue, ...] = (),
         **settings: Any,
     ) -> None:
         """``settings``: fields of :class:`ParticleFilterSettings` (its defaults for the rest),
@@ -158,9 +175,16 @@ class ParticleFilterTracker:
             raise ConfigError("tracker.cues is empty: a particle filter needs at least one cue")
         if not 0.0 <= given.resample_below <= 1.0:
             raise ConfigError(f"tracker.resample_below must be in [0, 1], got {given.resample_below}")
+        if not (isinstance(given.refine_layers, int) and given.refine_layers >= 1):
+            raise ConfigError(f"tracker.refine_layers must be an integer >= 1, got {given.refine_layers!r}")
+        if not given.refine_jitter_m >= 0:
+            raise ConfigError(f"tracker.refine_jitter_m must be >= 0, got {given.refine_jitter_m}")
+        if not 0.0 <= given.refine_velocity_gain <= 1.0:
+            raise ConfigError(f"tracker.refine_velocity_gain must be in [0, 1], got {given.refine_velocity_gain}")
         self.rig = rig
         self.motion = motion
         self.cues = list(cues)
+        self.refine_cues = list(refine_cues)
         self.initialiser = initialiser
         self.resampler = resampler
         self.rng = rng
@@ -209,7 +233,7 @@ class ParticleFilterTracker:
         if init is None:
             return False
         views = project_particles(self.rig, init.states, frame)
-        for cue in self.cues:
+        for cue in self.cues + self.refine_cues:
             cue.start(frame, views, init.target)
         self._begin_track(init.states, init.log_weights - log_sum_exp(init.log_weights), frame.timestamp)
         log.info("frame %d: person detected at %s", frame.index, np.round(init.target.position, 3))
@@ -307,6 +331,9 @@ class ParticleFilterTracker:
         else:
             self._bad_since = None
             self._unseen_since = None
+            if self.refine_cues:
+                # Not on low-evidence steps: the head's outline is hidden or not what is seen.
+                log_w = self._refine(frame, log_w, dt)
 
         weights, _ = normalise_log_weights(log_w)
         n_eff = effective_sample_size(log_w)
@@ -327,6 +354,65 @@ class ParticleFilterTracker:
             self.states = self.states[idx]
             self.log_weights = np.full(self.states.shape[0], -np.log(self.states.shape[0]))
         return estimate
+
+    def _refine(self, frame: Frame, log_w: np.ndarray, dt: float) -> np.ndarray:
+        """Weigh the cloud by the refining cues in annealed layers; returns its new log weights.
+
+        A likelihood much narrower than the predicted cloud gives almost all weight to one
+        particle, and the cloud collapses on whichever happened to land nearest (in 3D: the
+        outline must fit in every camera at once). The annealed particle filter (Deutscher,
+        Blake and Reid, CVPR 2000) approaches it in layers instead: layer ``m`` of ``M``
+        resamples by the current weights, jitters the head positions (less in each layer) and
+        weighs by the refining cues raised to ``beta = m / M``, so the cloud contracts onto the
+        fine cue's peak step by step. The first layer starts from the main cues' weights, so the
+        refining cues only choose among what those accept (layered sampling, Perez, Vermaak and
+        Blake 2004). The step's evidence, and so the loss criterion, stays the main cues'.
+
+        Only the first layer resamples whole states. The later ones move the positions and radii
+        and leave each slot's velocity in place: the refining cues measure where the head is, not
+        how it moves, and resampling velocities by them again and again would let the velocities
+        drift at random. What the refinement moves the cloud's mean by, ``refine_velocity_gain``
+        of it per ``dt`` goes into every velocity (see that setting; measured:
+        docs/explanation/measured-defaults.md, section 9).
+
+        Parameters
+        ----------
+        log_w : (N,) float64
+            Log weights of ``self.states`` after the main cues.
+        dt : float
+            The step's time (s); 0 on a (re)start, when velocities are left alone.
+
+        Returns
+        -------
+        (N,) float64
+            Log weights of the refined cloud, which replaces ``self.states``.
+        """
+        n = self.states.shape[0]
+        main_weights, _ = normalise_log_weights(log_w)
+        main_mean = main_weights @ self.states[:, POSITION]
+        previous_beta = 0.0
+        for layer in range(1, self.refine_layers + 1):
+            beta = layer / self.refine_layers
+            weights, _ = normalise_log_weights(log_w)
+            states = self.states[self.resampler(weights, self.rng)]  # a copy (fancy indexing)
+            if layer > 1:
+                states[:, VELOCITY] = self.states[:, VELOCITY]
+            jitter = self.refine_jitter_m * (1.0 - previous_beta)
+            states[:, POSITION] += self.rng.normal(0.0, jitter, (n, 3))
+            # |r|: a radius jittered through zero stays a radius (the motion model keeps its limits).
+            states[:, RADIUS] = np.abs(states[:, RADIUS] + self.rng.normal(0.0, 0.25 * jitter, n))
+            self.states = states
+            views = project_particles(self.rig, states, frame)
+            log_lik = np.zeros(n)
+            for cue in self.refine_cues:
+                log_lik += cue.log_likelihood(views, frame)
+            log_w = beta * log_lik - np.log(n)
+            previous_beta = beta
+        if dt > 0 and self.refine_velocity_gain:
+            refined_weights, _ = normalise_log_weights(log_w)
+            shift = refined_weights @ self.states[:, POSITION] - main_mean
+            self.states[:, VELOCITY] += self.refine_velocity_gain * shift / dt
+        return log_w
 
     def _log_likelihood(self, views: ParticleViews, frame: Frame) -> np.ndarray:
         """``(N,) float64``: the sum of the cues' log likelihoods (Eqs. 11, 19)."""
@@ -426,12 +512,12 @@ def build_particle_filter(params: ParticleFilterParams, context: BuildContext) -
             f"{context.rig.n_cameras}: depth from one camera's head size is not supported"
         )
     registry = context.registry
-    for name in params.cues:
+    for name in [*params.cues, *params.refine_cues]:
         registry.get("cue", name)  # unknown names fail here, before any component is built
-    cues = [
-        context.build("cue", name, _component_params(params.cue_params, name), f"tracker.cue_params.{name}")
-        for name in params.cues
-    ]
+    cues, refine_cues = (
+        [context.build("cue", name, _component_params(params.cue_params, name), f"tracker.cue_params.{name}") for name in names]
+        for names in (params.cues, params.refine_cues)
+    )
     motion = context.build(
         "motion",
         params.motion,
@@ -452,6 +538,7 @@ def build_particle_filter(params: ParticleFilterParams, context: BuildContext) -
         initialiser=initialiser,
         resampler=resampler,
         rng=context.child("tracker").rng("particles"),
+        refine_cues=refine_cues,
         **{f.name: getattr(params, f.name) for f in fields(ParticleFilterSettings)},
     )
 

@@ -55,6 +55,8 @@ def test_command_line_validation_gives_one_line(host):
     assert "no_such_tracker" in str(err.value) and "\n" not in str(err.value)
     with pytest.raises(CuetrackError, match="unknown cue 'sknn'"):
         validate_command_line("track", ["tracker.cues=[sknn,body]"])
+    with pytest.raises(CuetrackError, match="unknown cue 'outlne'"):
+        validate_command_line("track", ["tracker.refine_cues=[outlne]"])
     with pytest.raises(CuetrackError, match="trackr"):
         validate_command_line("track", ["-m", "tracker=particle_filter,trackr"])
 

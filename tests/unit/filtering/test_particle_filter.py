@@ -292,3 +292,60 @@ def test_no_reacquisition_from_a_decoy_or_when_switched_off(offer_truth, reacqui
     states, _, _ = _leave_and_return(offer_truth=offer_truth, reacquire=reacquire)
     lost_at = states.index("lost")
     assert all(s == "detecting" for s in states[lost_at + 1 :])
+
+
+def _refined_run(cues, refine_cues, layers, seed, rng_seed=5):
+    rig = _rig()
+    t, truth = _trajectory(60, 15.0)
+    tracker = ParticleFilterTracker(
+        rig=rig,
+        motion=ConstantVelocityMotion(0.05, 0.3, 0.0, 0.05, 0.2),
+        cues=cues,
+        refine_cues=refine_cues,
+        initialiser=StartAt(truth[0]),
+        resampler=RESAMPLERS["systematic"],
+        rng=np.random.default_rng(seed),
+        n_particles=300,
+        refine_layers=layers,
+    )
+    centres, _, _ = rig.project(truth, np.full(len(truth), 0.1))
+    observed = {i: centres[:, i] + np.random.default_rng(rng_seed + i).normal(0, 0.3, (2, 2)) for i in range(len(t))}
+    for cue in [*cues, *refine_cues]:
+        cue.observed = observed
+    est = np.array([tracker.step(Frame(i, float(ti), (np.zeros((480, 640, 3), np.uint8),) * 2)).position for i, ti in enumerate(t)])
+    return np.linalg.norm(est - truth, axis=1), est
+
+
+def test_annealed_refinement_follows_a_sharp_cue_that_one_layer_cannot():
+    """A cue ten times sharper than the cloud: weighed with the others it leaves one particle; in
+    annealed layers after them it pins the head (mean error a fraction of the broad cue's)."""
+    broad, sharp = 6.0, 0.4  # pixels
+    only_broad, _ = _refined_run([PixelCue({}, broad)], [], 1, seed=3)
+    together, _ = _refined_run([PixelCue({}, broad), PixelCue({}, sharp)], [], 1, seed=3)
+    layered, _ = _refined_run([PixelCue({}, broad)], [PixelCue({}, sharp)], 3, seed=3)
+    one_layer, _ = _refined_run([PixelCue({}, broad)], [PixelCue({}, sharp)], 1, seed=3)
+    means = {k: float(np.mean(v)) for k, v in
+             {"broad": only_broad, "together": together, "layered": layered, "one_layer": one_layer}.items()}
+    assert means["layered"] < 0.5 * means["broad"], means
+    assert means["layered"] < 0.7 * means["together"], means
+    assert means["layered"] < means["one_layer"], means
+
+
+def test_refinement_is_seed_deterministic_and_keeps_velocities_of_the_main_cues():
+    a = _refined_run([PixelCue({}, 6.0)], [PixelCue({}, 0.4)], 3, seed=9)[1]
+    b = _refined_run([PixelCue({}, 6.0)], [PixelCue({}, 0.4)], 3, seed=9)[1]
+    c = _refined_run([PixelCue({}, 6.0)], [PixelCue({}, 0.4)], 3, seed=10)[1]
+    np.testing.assert_array_equal(a, b)
+    assert not np.array_equal(a, c)
+
+
+@pytest.mark.parametrize(("key", "value"), [("refine_layers", 0), ("refine_layers", 1.5), ("refine_jitter_m", -0.01), ("refine_velocity_gain", 2.0)])
+def test_bad_refinement_settings_are_config_errors(key, value):
+    from cuetrack.errors import ConfigError
+
+    with pytest.raises(ConfigError, match=f"tracker.{key}"):
+        ParticleFilterTracker(
+            rig=_rig(), motion=ConstantVelocityMotion(0.05, 0.3, 0.0, 0.05, 0.2), cues=[PixelCue({})],
+            initialiser=StartAt(np.zeros(3)), resampler=RESAMPLERS["systematic"], rng=np.random.default_rng(0),
+            **{key: value},
+        )

@@ -136,3 +136,27 @@ def test_patch_kernels_agree(rng, monkeypatch):
         inside = (u >= 0) & (u <= 79) & (v >= 0) & (v <= 59)
     ui, vi = (u[inside] + np.float32(0.5)).astype(int), (v[inside] + np.float32(0.5)).astype(int)
     assert box[0] <= vi.min() and vi.max() < box[1] and box[2] <= ui.min() and ui.max() < box[3]
+
+
+@needs_numba
+def test_outline_kernels_agree(rng, monkeypatch):
+    n, k = 150, 24
+    uv0 = np.column_stack([rng.uniform(-10, 90, n), rng.uniform(-10, 70, n)])
+    uv0[0] = np.nan
+    down = np.column_stack([rng.normal(0, 2, n), rng.uniform(3, 15, n)])
+    down[1] = 0.0  # a degenerate outline: no points counted
+    right = np.column_stack([down[:, 1], -down[:, 0]])
+    theta = np.arange(k) * 2 * np.pi / k
+    points = np.column_stack([np.cos(theta), 1.2 * np.sin(theta)])
+    normals = points / np.linalg.norm(points, axis=1, keepdims=True)
+    grey = cv2.GaussianBlur(random_image(rng)[..., 0], (0, 0), 1.0).astype(np.float32)
+    gx = cv2.Sobel(grey, cv2.CV_32F, 1, 0, ksize=3)
+    gy = cv2.Sobel(grey, cv2.CV_32F, 0, 1, ksize=3)
+    compiled, numpy_twin = both_paths(
+        monkeypatch, lambda: kernels.outline_sums(uv0, right, down, points, normals, gx, gy, (5, 3)))
+    np.testing.assert_allclose(compiled, numpy_twin, rtol=1e-9, atol=1e-9)
+    assert (numpy_twin[:2] == 0).all()
+    counted = numpy_twin[2:, 2]
+    assert counted.max() == k and counted.min() < k  # outlines inside the crop and across its edge
+    # |n . g| never exceeds |g|: the alignment share is in [0, 1].
+    assert np.all(numpy_twin[:, 0] <= numpy_twin[:, 1] + 1e-9)
