@@ -6,7 +6,8 @@ Phases (the paper's Sec. 6 two-phase system, plus loss):
     The initialiser looks for the person every frame; no estimate.
 ``tracking``
     Propagate (motion model), weight (sum of the cues' log likelihoods, Eqs. 11, 19), refine
-    (the ``refine_cues`` in annealed layers, unless the step's evidence is low), estimate
+    (the ``refine_cues`` in annealed layers, unless the step's evidence is low or it (re)starts
+    the track), estimate
     (weighted mean, Eq. 25), resample when N_eff drops below the threshold (Eq. 6).
 ``lost``
     The frame on which the loss criterion fired; the next frame is ``detecting`` again. While
@@ -331,8 +332,9 @@ class ParticleFilterTracker:
         else:
             self._bad_since = None
             self._unseen_since = None
-            if self.refine_cues:
-                # Not on low-evidence steps: the head's outline is hidden or not what is seen.
+            if self.refine_cues and dt > 0:
+                # Not on low-evidence steps (the head's outline is hidden or not what is seen),
+                # nor on the frame of a (re)start, whose cloud is the initialiser's guess.
                 log_w = self._refine(frame, log_w, dt)
 
         weights, _ = normalise_log_weights(log_w)
