@@ -102,9 +102,9 @@ TRACKER_OVERRIDES: dict = {}
 """``--cues`` / ``--refine-cues``: tracker parameters other than its defaults."""
 
 
-def stages(tracker=None) -> tuple[str, ...]:
+def stages(tracker) -> tuple[str, ...]:
     """The timed stages: :data:`STAGES` with the tracker's other cues after the stereo cue."""
-    names = [c.name for c in [*tracker.cues, *getattr(tracker, "refine_cues", [])]] if tracker is not None else []
+    names = [c.name for c in [*tracker.cues, *tracker.refine_cues]]
     extra = tuple(dict.fromkeys(c for c in names if c not in STAGES))
     return STAGES[:4] + extra + STAGES[4:]
 
@@ -353,9 +353,10 @@ def main(argv: list[str] | None = None) -> None:
     source, frames = rendered[sizes[0]]
     memory = {"size": f"{sizes[0][0]}x{sizes[0][1]}", "particles": 400, **bench_memory(host, source, frames, 400, memory_steps)}
 
-    timed_stages = stages(build_tracker(host, source, 400))
+    # The stage columns of the rows (bench_step times the tracker's own cues).
+    stage_columns = [k for k in step_rows[0] if k.startswith("ms_") and k != "ms_step"]
     print_table("Tracking step (CPU ms per frame, exclusive per stage; two cameras)", step_rows,
-                ["kernels", "size", "particles", "fps", "ms_step", *[f"ms_{s}" for s in timed_stages]])
+                ["kernels", "size", "particles", "fps", "ms_step", *stage_columns])
     print_table("Per-particle reference (calcHist/compareHist loop) vs production skin+body, same particles", ref_rows,
                 ["kernels", "size", "particles", "ms_ref_skin_body", "ms_prod_skin_body", "ratio_skin_body", "ms_step_ref", "ratio_step", "max_abs_diff"])
     print_table("Detection phase (skin regions + Viola-Jones, both cameras)", detect_rows, ["size", "ms_detect", "found"])

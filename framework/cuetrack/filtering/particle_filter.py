@@ -382,7 +382,7 @@ class ParticleFilterTracker:
         log_w : (N,) float64
             Log weights of ``self.states`` after the main cues.
         dt : float
-            The step's time (s); 0 on a (re)start, when velocities are left alone.
+            The step's time (s), > 0 (a (re)start's frame is not refined).
 
         Returns
         -------
@@ -390,12 +390,11 @@ class ParticleFilterTracker:
             Log weights of the refined cloud, which replaces ``self.states``.
         """
         n = self.states.shape[0]
-        main_weights, _ = normalise_log_weights(log_w)
-        main_mean = main_weights @ self.states[:, POSITION]
+        weights, _ = normalise_log_weights(log_w)  # the main cues' first, then each layer's
+        main_mean = weights @ self.states[:, POSITION]
         previous_beta = 0.0
         for layer in range(1, self.refine_layers + 1):
             beta = layer / self.refine_layers
-            weights, _ = normalise_log_weights(log_w)
             states = self.states[self.resampler(weights, self.rng)]  # a copy (fancy indexing)
             if layer > 1:
                 states[:, VELOCITY] = self.states[:, VELOCITY]
@@ -409,10 +408,10 @@ class ParticleFilterTracker:
             for cue in self.refine_cues:
                 log_lik += cue.log_likelihood(views, frame)
             log_w = beta * log_lik - np.log(n)
+            weights, _ = normalise_log_weights(log_w)
             previous_beta = beta
-        if dt > 0 and self.refine_velocity_gain:
-            refined_weights, _ = normalise_log_weights(log_w)
-            shift = refined_weights @ self.states[:, POSITION] - main_mean
+        if self.refine_velocity_gain:
+            shift = weights @ self.states[:, POSITION] - main_mean
             self.states[:, VELOCITY] += self.refine_velocity_gain * shift / dt
         return log_w
 

@@ -100,6 +100,11 @@ class Rig:
         """``(3,)`` unit viewing direction of camera ``cam`` in reference coordinates: ``R^T e_z``."""
         return self.R[cam][2].copy()
 
+    def image_down(self, cam: int) -> np.ndarray:
+        """``(3,)`` unit direction of camera ``cam``'s image y axis (down in its images), in
+        reference coordinates: ``R^T e_y``."""
+        return self.R[cam][1].copy()
+
     def project(
         self, points: np.ndarray, radii: np.ndarray | None = None, margin: float = 0.0
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

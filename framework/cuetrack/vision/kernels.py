@@ -571,7 +571,7 @@ def pair_ncc(view_a: tuple, view_b: tuple, offsets: np.ndarray, slices: list[sli
 # -- outline: image gradient along each particle's projected head ellipse -------------------------
 
 
-def _outline_sums_py(uv0, right, down, points, normals, gx, gy, gy0, gx0, out):
+def _outline_sums_py(uv0, down, points, normals, gx, gy, gy0, gx0, out):
     """Per particle: sum of |n . g|, sum of |g| and the count of points inside the gradient crop."""
     n = uv0.shape[0]
     k = points.shape[0]
@@ -580,7 +580,8 @@ def _outline_sums_py(uv0, right, down, points, normals, gx, gy, gy0, gx0, out):
         aligned = 0.0
         magnitude = 0.0
         count = 0
-        rx, ry, dx, dy = right[p, 0], right[p, 1], down[p, 0], down[p, 1]
+        dx, dy = down[p, 0], down[p, 1]
+        rx, ry = dy, -dx  # right: down turned a quarter
         length = math.sqrt(dx * dx + dy * dy)
         cu, cv = uv0[p, 0] - gx0, uv0[p, 1] - gy0
         if not (length > 0.0 and math.isfinite(cu + cv + length)):
@@ -612,15 +613,43 @@ def _outline_sums_py(uv0, right, down, points, normals, gx, gy, gy0, gx0, out):
 _outline_sums_nb = _jit(_outline_sums_py)
 
 
-def outline_sums(uv0, right, down, points, normals, gx, gy, origin) -> np.ndarray:
+def outline_geometry(uv0: np.ndarray, down: np.ndarray, points: np.ndarray, normals: np.ndarray) -> tuple[np.ndarray, ...]:
+    """Every particle's outline points and unit normals in the image (numpy).
+
+    Parameters
+    ----------
+    uv0 : (N, 2) float64
+        Ellipse centres (pixels).
+    down : (N, 2) float64
+        Pixel vector of one head radius down; "right" is it turned a quarter, ``(dy, -dx)``.
+    points, normals : (K, 2) float64
+        Outline points and their unit normals as ``(right, down)`` coefficients.
+
+    Returns
+    -------
+    u, v, nx, ny : (N, K) float64
+        Point positions and normals (unit: right and down are orthogonal and equally long, so
+        the normal's coefficients are divided by their length; 0 where ``down`` is 0).
+    """
+    right = np.stack([down[:, 1], -down[:, 0]], axis=1)
+    u = uv0[:, None, 0] + points[None, :, 0] * right[:, None, 0] + points[None, :, 1] * down[:, None, 0]
+    v = uv0[:, None, 1] + points[None, :, 0] * right[:, None, 1] + points[None, :, 1] * down[:, None, 1]
+    length = np.hypot(down[:, 0], down[:, 1])
+    scale = np.where(length > 0, length, 1.0)[:, None]
+    nx = (normals[None, :, 0] * right[:, None, 0] + normals[None, :, 1] * down[:, None, 0]) / scale
+    ny = (normals[None, :, 0] * right[:, None, 1] + normals[None, :, 1] * down[:, None, 1]) / scale
+    return u, v, nx, ny
+
+
+def outline_sums(uv0, down, points, normals, gx, gy, origin) -> np.ndarray:
     """Gradient sums along every particle's outline ellipse (the outline cue's inner loop).
 
     Parameters
     ----------
     uv0 : (N, 2) float64
         Ellipse centres (pixels; NaN: no outline).
-    right, down : (N, 2) float64
-        Pixel vectors of one head radius right and down (orthogonal, equally long).
+    down : (N, 2) float64
+        Pixel vector of one head radius down (see :func:`outline_geometry`).
     points, normals : (K, 2) float64
         Outline points and their unit normals as ``(right, down)`` coefficients.
     gx, gy : (h, w) float32
@@ -633,16 +662,15 @@ def outline_sums(uv0, right, down, points, normals, gx, gy, origin) -> np.ndarra
         neighbours inside the crop) each sum covers.
     """
     uv0 = np.ascontiguousarray(uv0, dtype=np.float64)
-    right = np.ascontiguousarray(right, dtype=np.float64)
     down = np.ascontiguousarray(down, dtype=np.float64)
     gy0, gx0 = int(origin[0]), int(origin[1])
     out = np.zeros((uv0.shape[0], 3), np.float64)
     if enabled():
-        _outline_sums_nb(uv0, right, down, points, normals, gx, gy, gy0, gx0, out)
+        _outline_sums_nb(uv0, down, points, normals, gx, gy, gy0, gx0, out)
         return out
     h, w = gx.shape
-    u = uv0[:, None, 0] + points[None, :, 0] * right[:, None, 0] + points[None, :, 1] * down[:, None, 0] - gx0
-    v = uv0[:, None, 1] + points[None, :, 0] * right[:, None, 1] + points[None, :, 1] * down[:, None, 1] - gy0
+    u, v, nx, ny = outline_geometry(uv0, down, points, normals)
+    u, v = u - gx0, v - gy0
     length = np.hypot(down[:, 0], down[:, 1])
     ok = (np.isfinite(u) & np.isfinite(v)) & (np.isfinite(length) & (length > 0))[:, None]
     j0 = np.floor(np.where(ok, u, -1.0))
@@ -658,9 +686,6 @@ def outline_sums(uv0, right, down, points, normals, gx, gy, origin) -> np.ndarra
         bottom = f[flat + w] * (1 - fu) + f[flat + w + 1] * fu
         sampled.append(top * (1 - fv) + bottom * fv)
     sx, sy = sampled
-    scale = np.where(length > 0, length, 1.0)[:, None]
-    nx = (normals[None, :, 0] * right[:, None, 0] + normals[None, :, 1] * down[:, None, 0]) / scale
-    ny = (normals[None, :, 0] * right[:, None, 1] + normals[None, :, 1] * down[:, None, 1]) / scale
     out[:, 0] = np.where(inside, np.abs(sx * nx + sy * ny), 0.0).sum(axis=1)
     out[:, 1] = np.where(inside, np.hypot(sx, sy), 0.0).sum(axis=1)
     out[:, 2] = inside.sum(axis=1)

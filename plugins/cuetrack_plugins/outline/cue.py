@@ -122,21 +122,20 @@ class HeadOutlineCue:
         self.rig = rig
         self.params = params
         self.points, self.normals = ellipse_pattern(params.samples, params.width, params.aspect)
-        down = np.mean([rig.R[c].T @ np.array([0.0, 1.0, 0.0]) for c in range(rig.n_cameras)], axis=0)
+        down = np.mean([rig.image_down(c) for c in range(rig.n_cameras)], axis=0)
         self.down = down / np.linalg.norm(down)  # the rig's mean image-down, reference frame
         self.unseen_log_lik = -float(params.sharpness)
 
     def start(self, frame: Frame, views: ParticleViews, target: TargetInfo) -> None:
         """Nothing to capture: the outline is measured frame by frame."""
 
-    def outline_frames(self, views: ParticleViews, cam: int) -> tuple[np.ndarray, np.ndarray]:
-        """Pixel vectors of one head radius right and down at every particle, ``(N, 2)`` each.
+    def image_down(self, views: ParticleViews, cam: int) -> np.ndarray:
+        """``(N, 2)`` pixel vector of one head radius down at every particle in camera ``cam``.
 
-        "Down" is the image direction of the rig's down direction at the head centre (the pinhole
+        The image direction of the rig's down direction at the head centre (the pinhole
         projection's derivative there: a rolled camera sees it turned, a head off-axis slightly
-        tilted), so the outline stands upright in the room, scaled to the projected head radius;
-        "right" is it turned a quarter, equally long. Lens distortion across a head is ignored,
-        as the radius does (Eq. 10).
+        tilted), so the outline stands upright in the room, scaled to the projected head radius.
+        Lens distortion across a head is ignored, as the radius does (Eq. 10).
         """
         pc = self.rig.to_camera(views.states[:, POSITION], cam)  # (N, 3)
         d = self.rig.R[cam] @ self.down  # the down direction in camera coordinates
@@ -145,8 +144,7 @@ class HeadOutlineCue:
             du = d[0] - pc[:, 0] * tilt
             dv = d[1] - pc[:, 1] * tilt
             scale = views.radii[cam] / np.hypot(du, dv)
-        down = np.stack([du * scale, dv * scale], axis=1)
-        return np.stack([down[:, 1], -down[:, 0]], axis=1), down
+        return np.stack([du * scale, dv * scale], axis=1)
 
     def outline(self, views: ParticleViews, cam: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Every particle's outline points and normals in camera ``cam``.
@@ -158,14 +156,8 @@ class HeadOutlineCue:
         normals : (N, K, 2) float64
             Outward unit normals in the image.
         """
-        right, down = self.outline_frames(views, cam)
-        frame = np.stack([right, down], axis=1)  # (N, 2 axes, 2 pixel coordinates)
-        points = views.centres[cam][:, None, :] + self.points @ frame  # (N, K, 2)
-        # right and down are orthogonal and equally long: a unit normal in that frame is a unit
-        # pixel vector after dividing by their length.
-        length = np.maximum(np.hypot(down[:, 0], down[:, 1]), 1e-12)
-        normals = (self.normals @ frame) / length[:, None, None]
-        return points[..., 0], points[..., 1], normals
+        u, v, nx, ny = kernels.outline_geometry(views.centres[cam], self.image_down(views, cam), self.points, self.normals)
+        return u, v, np.stack([nx, ny], axis=2)
 
     def scores(self, frame: Frame, cam: int, views: ParticleViews) -> np.ndarray:
         """``(N,) float64`` outline score of every particle in camera ``cam`` (NaN: not scored).
@@ -174,21 +166,20 @@ class HeadOutlineCue:
         points fall inside the image.
         """
         image = frame.images[cam]
-        n = views.n_particles
-        seen = views.visible[cam]
-        right, down = self.outline_frames(views, cam)
-        uv0 = np.where(seen[:, None], views.centres[cam], np.nan)
-        reach = np.where(seen, np.hypot(down[:, 0], down[:, 1]) * (self.params.width * max(self.params.aspect, 1.0)), np.nan)
-        ok = np.isfinite(uv0).all(axis=1) & np.isfinite(reach)
+        down = self.image_down(views, cam)
+        # The farthest an outline point lies from its centre (|down| is the projected radius).
+        reach = views.radii[cam] * (self.params.width * max(self.params.aspect, 1.0))
+        ok = views.visible[cam] & np.isfinite(views.centres[cam]).all(axis=1) & np.isfinite(reach)
         if not np.any(ok):
-            return np.full(n, np.nan)
+            return np.full(views.n_particles, np.nan)
+        uv0 = np.where(ok[:, None], views.centres[cam], np.nan)
         # The rectangle every outline point lies in (+1: bilinear reads the next pixel too).
         lo = np.floor(np.min(uv0[ok] - reach[ok, None], axis=0)).astype(int)
         hi = np.ceil(np.max(uv0[ok] + reach[ok, None], axis=0)).astype(int) + 2
         gradient = frame.cache.get(("outline_gradient", cam, self.params.blur_sigma_px),
                                    lambda: GradientCache(image, self.params.blur_sigma_px))
         gx, gy, origin = gradient.covering(int(lo[1]), int(hi[1]), int(lo[0]), int(hi[0]))
-        sums = kernels.outline_sums(np.where(ok[:, None], uv0, np.nan), right, down, self.points, self.normals, gx, gy, origin)
+        sums = kernels.outline_sums(uv0, down, self.points, self.normals, gx, gy, origin)
         aligned, magnitude, count = sums[:, 0], sums[:, 1], sums[:, 2]
         score = aligned / np.maximum(magnitude + self.params.gradient_floor * count, 1e-12)
         return np.where(ok & (count >= self.params.min_valid * self.points.shape[0]), score, np.nan)

@@ -75,11 +75,11 @@ class StereoConsistencyCue:
             raise ConfigError(f"tracker.cue_params.stereo.sharpness must be >= 0, got {params.sharpness}")
         if not 0.0 < params.min_valid <= 1.0:
             raise ConfigError(f"tracker.cue_params.stereo.min_valid must be in (0, 1], got {params.min_valid}")
-        self.params = params
         if not params.sphere_above_deg >= 0:
             raise ConfigError(f"tracker.cue_params.stereo.sphere_above_deg must be >= 0, got {params.sphere_above_deg}")
         if params.surface not in SURFACES:
             raise ConfigError(f"tracker.cue_params.stereo.surface = {params.surface!r}: expected one of {', '.join(SURFACES)}")
+        self.params = params
         self.rig = rig
         self.surface = resolve_surface(rig, params.surface, params.sphere_above_deg)
         g = np.linspace(-1.0, 1.0, params.grid)
@@ -114,7 +114,7 @@ class StereoConsistencyCue:
         # The mean optical axis of all cameras, in reference coordinates.
         forward = np.mean([self.rig.optical_axis(c) for c in range(self.rig.n_cameras)], axis=0)
         forward /= np.linalg.norm(forward)
-        down_ref = np.mean([self.rig.R[c].T @ np.array([0.0, 1.0, 0.0]) for c in range(self.rig.n_cameras)], axis=0)
+        down_ref = np.mean([self.rig.image_down(c) for c in range(self.rig.n_cameras)], axis=0)
         right = np.cross(down_ref, forward)
         right /= np.linalg.norm(right)
         down = np.cross(forward, right)

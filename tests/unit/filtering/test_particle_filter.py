@@ -331,7 +331,7 @@ def test_annealed_refinement_follows_a_sharp_cue_that_one_layer_cannot():
     assert means["layered"] < means["one_layer"], means
 
 
-def test_refinement_is_seed_deterministic_and_keeps_velocities_of_the_main_cues():
+def test_refinement_is_seed_deterministic():
     a = _refined_run([PixelCue({}, 6.0)], [PixelCue({}, 0.4)], 3, seed=9)[1]
     b = _refined_run([PixelCue({}, 6.0)], [PixelCue({}, 0.4)], 3, seed=9)[1]
     c = _refined_run([PixelCue({}, 6.0)], [PixelCue({}, 0.4)], 3, seed=10)[1]

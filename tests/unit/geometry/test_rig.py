@@ -86,6 +86,9 @@ def test_camera_centre_maps_to_the_origin(rvec, tvec):
     ahead = rig.to_camera((centre + 2.0 * rig.optical_axis(1))[None], 1)[0]
     np.testing.assert_allclose(ahead, [0.0, 0.0, 2.0], atol=1e-9)
     np.testing.assert_allclose(rig.optical_axis(0), [0.0, 0.0, 1.0])
+    # A step along the image-down axis moves straight down in that camera (camera y only).
+    below = rig.to_camera((centre + 2.0 * rig.optical_axis(1) + 0.5 * rig.image_down(1))[None], 1)[0]
+    np.testing.assert_allclose(below, [0.0, 0.5, 2.0], atol=1e-9)
 
 
 def test_stereo_baseline(parallel_rig):

@@ -145,7 +145,6 @@ def test_outline_kernels_agree(rng, monkeypatch):
     uv0[0] = np.nan
     down = np.column_stack([rng.normal(0, 2, n), rng.uniform(3, 15, n)])
     down[1] = 0.0  # a degenerate outline: no points counted
-    right = np.column_stack([down[:, 1], -down[:, 0]])
     theta = np.arange(k) * 2 * np.pi / k
     points = np.column_stack([np.cos(theta), 1.2 * np.sin(theta)])
     normals = points / np.linalg.norm(points, axis=1, keepdims=True)
@@ -153,7 +152,7 @@ def test_outline_kernels_agree(rng, monkeypatch):
     gx = cv2.Sobel(grey, cv2.CV_32F, 1, 0, ksize=3)
     gy = cv2.Sobel(grey, cv2.CV_32F, 0, 1, ksize=3)
     compiled, numpy_twin = both_paths(
-        monkeypatch, lambda: kernels.outline_sums(uv0, right, down, points, normals, gx, gy, (5, 3)))
+        monkeypatch, lambda: kernels.outline_sums(uv0, down, points, normals, gx, gy, (5, 3)))
     np.testing.assert_allclose(compiled, numpy_twin, rtol=1e-9, atol=1e-9)
     assert (numpy_twin[:2] == 0).all()
     counted = numpy_twin[2:, 2]
