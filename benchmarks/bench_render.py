@@ -57,16 +57,20 @@ def main() -> None:
     cv2.setNumThreads(1)
     names = args.scenarios or list_scenarios()
     print(f"stereo pair {width}x{height}, {args.frames} frames per scenario, one thread")
-    header = (f"{'scenario':<14}{'setup cpu s':>12}{'pair cpu s':>12}{'worst cpu s':>12}"
-              f"{'pair wall s':>12}{'worst wall s':>13}")
+    header = (
+        f"{'scenario':<14}{'setup cpu s':>12}{'pair cpu s':>12}{'worst cpu s':>12}"
+        f"{'pair wall s':>12}{'worst wall s':>13}"
+    )
     print(header)
     print("-" * len(header))
     worst = 0.0
     for name in names:
         r = bench(name, width, height, args.frames)
         worst = max(worst, r["max_cpu"])
-        print(f"{name:<14}{r['setup_cpu']:>12.3f}{r['median_cpu']:>12.3f}{r['max_cpu']:>12.3f}"
-              f"{r['median_wall']:>12.3f}{r['max_wall']:>13.3f}")
+        print(
+            f"{name:<14}{r['setup_cpu']:>12.3f}{r['median_cpu']:>12.3f}{r['max_cpu']:>12.3f}"
+            f"{r['median_wall']:>12.3f}{r['max_wall']:>13.3f}"
+        )
     print(f"worst stereo pair: {worst:.3f} s CPU (target < 0.5 s at 640x480)")
 
 

@@ -93,7 +93,9 @@ class StageClock:
         self.seconds = {}
 
 
-def render(width: int, height: int, n_frames: int, seed: int = 0) -> tuple[SimulatedSource, list[Frame]]:
+def render(
+    width: int, height: int, n_frames: int, seed: int = 0
+) -> tuple[SimulatedSource, list[Frame]]:
     source = SimulatedSource("walk", seed=seed, width=width, height=height, n_frames=n_frames)
     return source, list(source)
 
@@ -117,7 +119,11 @@ def build_tracker(host, source, n_particles: int, seed: int = 0):
 
 def fresh(frame: Frame, index: int | None = None, timestamp: float | None = None) -> Frame:
     """The frame with an empty cache (as a source delivers it)."""
-    return Frame(frame.index if index is None else index, frame.timestamp if timestamp is None else timestamp, frame.images)
+    return Frame(
+        frame.index if index is None else index,
+        frame.timestamp if timestamp is None else timestamp,
+        frame.images,
+    )
 
 
 class TruthInitialiser:
@@ -140,7 +146,19 @@ class TruthInitialiser:
         head, radius = np.asarray(truth[:3], dtype=np.float64), float(truth[3])
         states = make_states(head + rng.normal(0.0, 0.03, (n_particles, 3)), radius=radius)
         centres, radii, _ = self.source.rig.project(head[None, :], np.array([radius]))
-        boxes = [np.array([centres[c, 0, 0] - radii[c, 0], centres[c, 0, 1] - radii[c, 0], 2 * radii[c, 0], 2 * radii[c, 0]]).round().astype(int) for c in range(self.source.rig.n_cameras)]
+        boxes = [
+            np.array(
+                [
+                    centres[c, 0, 0] - radii[c, 0],
+                    centres[c, 0, 1] - radii[c, 0],
+                    2 * radii[c, 0],
+                    2 * radii[c, 0],
+                ]
+            )
+            .round()
+            .astype(int)
+            for c in range(self.source.rig.n_cameras)
+        ]
         return Initialisation(states, np.zeros(n_particles), TargetInfo(head, radius, boxes))
 
 
@@ -231,10 +249,16 @@ def bench_reference(host, source, frames, n_particles: int, n_frames: int) -> di
         prod.append(time.process_time() - t0)
         t0 = time.process_time()
         f = fresh(frame)
-        expected = reference.skin_log_likelihood(cues["skin"], views, f) + reference.body_log_likelihood(cues["body"], views, f)
+        expected = reference.skin_log_likelihood(
+            cues["skin"], views, f
+        ) + reference.body_log_likelihood(cues["body"], views, f)
         ref.append(time.process_time() - t0)
         max_diff = max(max_diff, float(np.max(np.abs(got - expected))))
-    return {"ms_prod_skin_body": 1000 * statistics.median(prod), "ms_ref_skin_body": 1000 * statistics.median(ref), "max_abs_diff": max_diff}
+    return {
+        "ms_prod_skin_body": 1000 * statistics.median(prod),
+        "ms_ref_skin_body": 1000 * statistics.median(ref),
+        "max_abs_diff": max_diff,
+    }
 
 
 def bench_detection(host, source, frames, repeats: int) -> dict:
@@ -269,7 +293,9 @@ def bench_memory(host, source, frames, n_particles: int, n_steps: int, window: i
         if k in (n_steps // 10, n_steps - window - 1):
             tracemalloc.start()
         if k in (n_steps // 10 + window, n_steps - 1):
-            peaks["early" if k < n_steps // 2 else "late"] = tracemalloc.get_traced_memory()[1] / 2**20
+            peaks["early" if k < n_steps // 2 else "late"] = (
+                tracemalloc.get_traced_memory()[1] / 2**20
+            )
             tracemalloc.stop()
         if k % max(n_steps // 20, 1) == 0 or k == n_steps - 1:
             samples.append(rss_mb())
@@ -296,33 +322,79 @@ def print_table(title: str, rows: list[dict], columns: list[str]) -> None:
 
 
 def main(argv: list[str] | None = None) -> None:
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--quick", action="store_true", help="small run (< 1 min): 320x240 and 640x480, fewer frames")
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    parser.add_argument(
+        "--quick",
+        action="store_true",
+        help="small run (< 1 min): 320x240 and 640x480, fewer frames",
+    )
     parser.add_argument("--particles", default=None, help="comma list (default 100,400,1600,6400)")
-    parser.add_argument("--sizes", default=None, help="comma list WxH (default 320x240,640x480,1280x720)")
-    parser.add_argument("--frames", type=int, default=None, help="rendered frames per size (default 40, quick 12)")
-    parser.add_argument("--repeats", type=int, default=None, help="passes per row, median reported (default 3, quick 1)")
-    parser.add_argument("--kernels", choices=("auto", "numpy", "both"), default="auto", help="compiled loops (numba when installed), numpy twins, or both")
-    parser.add_argument("--memory-steps", type=int, default=None, help="frames of the long run (default 10000, quick 1000)")
+    parser.add_argument(
+        "--sizes", default=None, help="comma list WxH (default 320x240,640x480,1280x720)"
+    )
+    parser.add_argument(
+        "--frames", type=int, default=None, help="rendered frames per size (default 40, quick 12)"
+    )
+    parser.add_argument(
+        "--repeats",
+        type=int,
+        default=None,
+        help="passes per row, median reported (default 3, quick 1)",
+    )
+    parser.add_argument(
+        "--kernels",
+        choices=("auto", "numpy", "both"),
+        default="auto",
+        help="compiled loops (numba when installed), numpy twins, or both",
+    )
+    parser.add_argument(
+        "--memory-steps",
+        type=int,
+        default=None,
+        help="frames of the long run (default 10000, quick 1000)",
+    )
     parser.add_argument("--json", default=None, help="write all rows to this JSON file")
-    parser.add_argument("--cues", default=None, help="comma list of the tracker's cues (default: the tracker's own)")
-    parser.add_argument("--refine-cues", default=None, help="comma list of its refining cues ('' for none; default: the tracker's own)")
+    parser.add_argument(
+        "--cues", default=None, help="comma list of the tracker's cues (default: the tracker's own)"
+    )
+    parser.add_argument(
+        "--refine-cues",
+        default=None,
+        help="comma list of its refining cues ('' for none; default: the tracker's own)",
+    )
     args = parser.parse_args(argv)
     quick = args.quick
     if args.cues:
         TRACKER_OVERRIDES["cues"] = args.cues.split(",")
     if args.refine_cues is not None:
         TRACKER_OVERRIDES["refine_cues"] = [c for c in args.refine_cues.split(",") if c]
-    particles = [int(v) for v in (args.particles or ("100,400,1600" if quick else "100,400,1600,6400")).split(",")]
-    sizes = [tuple(int(v) for v in s.split("x")) for s in (args.sizes or ("320x240,640x480" if quick else "320x240,640x480,1280x720")).split(",")]
+    particles = [
+        int(v)
+        for v in (args.particles or ("100,400,1600" if quick else "100,400,1600,6400")).split(",")
+    ]
+    sizes = [
+        tuple(int(v) for v in s.split("x"))
+        for s in (args.sizes or ("320x240,640x480" if quick else "320x240,640x480,1280x720")).split(
+            ","
+        )
+    ]
     n_frames = args.frames or (12 if quick else 40)
     repeats = args.repeats or (1 if quick else 3)
     memory_steps = args.memory_steps or (1000 if quick else 10000)
-    paths = {"auto": [kernels.HAVE_NUMBA], "numpy": [False], "both": [True, False] if kernels.HAVE_NUMBA else [False]}[args.kernels]
+    paths = {
+        "auto": [kernels.HAVE_NUMBA],
+        "numpy": [False],
+        "both": [True, False] if kernels.HAVE_NUMBA else [False],
+    }[args.kernels]
     cv2.setNumThreads(1)
     host = prepare_plugins()
-    print(f"cuetrack tracking step, {os.cpu_count()} CPUs, one thread; numba {'available' if kernels.HAVE_NUMBA else 'not installed'}; "
-          f"load average {os.getloadavg()[0]:.2f}", flush=True)
+    print(
+        f"cuetrack tracking step, {os.cpu_count()} CPUs, one thread; numba {'available' if kernels.HAVE_NUMBA else 'not installed'}; "
+        f"load average {os.getloadavg()[0]:.2f}",
+        flush=True,
+    )
 
     step_rows, ref_rows, detect_rows = [], [], []
     rendered = {}
@@ -336,34 +408,99 @@ def main(argv: list[str] | None = None) -> None:
                 row = {"kernels": label, "size": f"{width}x{height}", "particles": n}
                 row.update(bench_step(host, source, frames, n, repeats))
                 step_rows.append(row)
-                print(f"  {label} {width}x{height} {n:5d} particles: {row['fps']:.1f} fps", file=sys.stderr, flush=True)
-        source, frames = rendered[(640, 480)] if (640, 480) in rendered else next(iter(rendered.values()))
+                print(
+                    f"  {label} {width}x{height} {n:5d} particles: {row['fps']:.1f} fps",
+                    file=sys.stderr,
+                    flush=True,
+                )
+        source, frames = (
+            rendered[(640, 480)] if (640, 480) in rendered else next(iter(rendered.values()))
+        )
         ref = bench_reference(host, source, frames, 400, 2 if quick else 4)
-        step = next(r for r in step_rows if r["kernels"] == label and r["particles"] == 400 and r["size"] == f"{source.rig.cameras[0].width}x{source.rig.cameras[0].height}") if 400 in particles else None
-        ref_row = {"kernels": label, "size": f"{source.rig.cameras[0].width}x{source.rig.cameras[0].height}", "particles": 400, **ref}
+        step = (
+            next(
+                r
+                for r in step_rows
+                if r["kernels"] == label
+                and r["particles"] == 400
+                and r["size"] == f"{source.rig.cameras[0].width}x{source.rig.cameras[0].height}"
+            )
+            if 400 in particles
+            else None
+        )
+        ref_row = {
+            "kernels": label,
+            "size": f"{source.rig.cameras[0].width}x{source.rig.cameras[0].height}",
+            "particles": 400,
+            **ref,
+        }
         ref_row["ratio_skin_body"] = ref["ms_ref_skin_body"] / ref["ms_prod_skin_body"]
         if step is not None:
-            ref_step = step["ms_step"] - step["ms_skin"] - step["ms_body"] - step["ms_colour"] + ref["ms_ref_skin_body"]
+            ref_step = (
+                step["ms_step"]
+                - step["ms_skin"]
+                - step["ms_body"]
+                - step["ms_colour"]
+                + ref["ms_ref_skin_body"]
+            )
             ref_row["ms_step_ref"] = ref_step
             ref_row["ratio_step"] = ref_step / step["ms_step"]
         ref_rows.append(ref_row)
     kernels.ENABLED = kernels.HAVE_NUMBA
     for (width, height), (source, frames) in rendered.items():
-        detect_rows.append({"size": f"{width}x{height}", **bench_detection(host, source, frames, 3 if quick else 5)})
+        detect_rows.append(
+            {
+                "size": f"{width}x{height}",
+                **bench_detection(host, source, frames, 3 if quick else 5),
+            }
+        )
     source, frames = rendered[sizes[0]]
-    memory = {"size": f"{sizes[0][0]}x{sizes[0][1]}", "particles": 400, **bench_memory(host, source, frames, 400, memory_steps)}
+    memory = {
+        "size": f"{sizes[0][0]}x{sizes[0][1]}",
+        "particles": 400,
+        **bench_memory(host, source, frames, 400, memory_steps),
+    }
 
     # The stage columns of the rows (bench_step times the tracker's own cues).
     stage_columns = [k for k in step_rows[0] if k.startswith("ms_") and k != "ms_step"]
-    print_table("Tracking step (CPU ms per frame, exclusive per stage; two cameras)", step_rows,
-                ["kernels", "size", "particles", "fps", "ms_step", *stage_columns])
-    print_table("Per-particle reference (calcHist/compareHist loop) vs production skin+body, same particles", ref_rows,
-                ["kernels", "size", "particles", "ms_ref_skin_body", "ms_prod_skin_body", "ratio_skin_body", "ms_step_ref", "ratio_step", "max_abs_diff"])
-    print_table("Detection phase (skin regions + Viola-Jones, both cameras)", detect_rows, ["size", "ms_detect", "found"])
+    print_table(
+        "Tracking step (CPU ms per frame, exclusive per stage; two cameras)",
+        step_rows,
+        ["kernels", "size", "particles", "fps", "ms_step", *stage_columns],
+    )
+    print_table(
+        "Per-particle reference (calcHist/compareHist loop) vs production skin+body, same particles",
+        ref_rows,
+        [
+            "kernels",
+            "size",
+            "particles",
+            "ms_ref_skin_body",
+            "ms_prod_skin_body",
+            "ratio_skin_body",
+            "ms_step_ref",
+            "ratio_step",
+            "max_abs_diff",
+        ],
+    )
+    print_table(
+        "Detection phase (skin regions + Viola-Jones, both cameras)",
+        detect_rows,
+        ["size", "ms_detect", "found"],
+    )
     print_table("Memory over a long run (frames generated on the fly)", [memory], list(memory))
     if args.json:
         with open(args.json, "w") as fh:
-            json.dump({"step": step_rows, "reference": ref_rows, "detection": detect_rows, "memory": memory}, fh, indent=1)
+            json.dump(
+                {
+                    "step": step_rows,
+                    "reference": ref_rows,
+                    "detection": detect_rows,
+                    "memory": memory,
+                },
+                fh,
+                indent=1,
+            )
 
 
 if __name__ == "__main__":

@@ -92,7 +92,9 @@ def torso_histogram(hsv: np.ndarray, u: float, v: float, radius: float, cue) -> 
     if not pixels:
         return None
     patch = np.array(pixels, dtype=np.uint8).reshape(-1, 1, 3)
-    chromatic = ((patch[..., 1] > cue.s_min * 255.0) & (patch[..., 2] > cue.v_min * 255.0)).astype(np.uint8)
+    chromatic = ((patch[..., 1] > cue.s_min * 255.0) & (patch[..., 2] > cue.v_min * 255.0)).astype(
+        np.uint8
+    )
     hs = cv2.calcHist([patch], [0, 1], chromatic, [cue.n_h, cue.n_s], [0, 180, 0, 256])
     grey = cv2.calcHist([patch], [2], 1 - chromatic, [cue.n_v], [0, 256])
     return np.concatenate([hs.ravel(), grey.ravel()]).astype(np.float32)
@@ -116,7 +118,9 @@ def body_log_likelihood(cue, views, frame) -> np.ndarray:
             if hsv is None or target is None or not views.visible[cam, i]:
                 values.append(None)
                 continue
-            if not (math.isfinite(u) and math.isfinite(v) and math.isfinite(radius) and radius >= 0):
+            if not (
+                math.isfinite(u) and math.isfinite(v) and math.isfinite(radius) and radius >= 0
+            ):
                 values.append(None)
                 continue
             counts = torso_histogram(hsv, u, v, radius, cue)
@@ -125,6 +129,8 @@ def body_log_likelihood(cue, views, frame) -> np.ndarray:
                 continue
             # compareHist normalises both histograms itself; raw counts are exact in float32.
             distance = cv2.compareHist(counts, target.astype(np.float32), cv2.HISTCMP_BHATTACHARYYA)
-            values.append(-(distance**2) / (2.0 * cue.sigma2) - 0.5 * math.log(2.0 * math.pi * cue.sigma2))
+            values.append(
+                -(distance**2) / (2.0 * cue.sigma2) - 0.5 * math.log(2.0 * math.pi * cue.sigma2)
+            )
         per_camera.append(values)
     return _combine(per_camera, cue.unseen_log_lik)

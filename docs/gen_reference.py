@@ -33,8 +33,16 @@ COMMANDS = {
 }
 GROUPS_DOCUMENTED_APART = ("tracker", "scenario", "source", "hydra")
 ENVIRONMENT = [
-    ("CUETRACK_RUNS_DIR", "`runs`", "where every command's run folders go (`conf/hydra/default.yaml`)"),
-    ("CUETRACK_CACHE", "`~/.cache/cuetrack`", "where rendered simulator scenes are cached (keyed by their config's hash)"),
+    (
+        "CUETRACK_RUNS_DIR",
+        "`runs`",
+        "where every command's run folders go (`conf/hydra/default.yaml`)",
+    ),
+    (
+        "CUETRACK_CACHE",
+        "`~/.cache/cuetrack`",
+        "where rendered simulator scenes are cached (keyed by their config's hash)",
+    ),
     (
         "CUETRACK_REAL_SEQUENCE",
         "`$CUETRACK_RUNS_DIR/data/caliscope_01`",
@@ -51,10 +59,22 @@ ABBREVIATIONS = ("Eq.", "Eqs.", "e.g.", "i.e.", "Sec.", "etc.", "vs.")
 # Fields whose schema has no docstring for them (cuetrack's code is not changed for the page).
 FALLBACK = {
     ("ParticleFilterParams", "n_particles"): "Particles (the paper: 400).",
-    ("ParticleFilterParams", "resampler"): "Registered resampler (`cuetrack-plugins --kind resampler`).",
-    ("ParticleFilterParams", "motion"): "Registered motion model; its parameters are `motion_params.<name>`.",
-    ("ParticleFilterParams", "initialiser"): "Registered initialiser; its parameters are `initialiser_params.<name>`.",
-    ("ParticleFilterParams", "cues"): "Registered cues; their log likelihoods add up (Eqs. 11, 19); parameters `cue_params.<name>`.",
+    (
+        "ParticleFilterParams",
+        "resampler",
+    ): "Registered resampler (`cuetrack-plugins --kind resampler`).",
+    (
+        "ParticleFilterParams",
+        "motion",
+    ): "Registered motion model; its parameters are `motion_params.<name>`.",
+    (
+        "ParticleFilterParams",
+        "initialiser",
+    ): "Registered initialiser; its parameters are `initialiser_params.<name>`.",
+    (
+        "ParticleFilterParams",
+        "cues",
+    ): "Registered cues; their log likelihoods add up (Eqs. 11, 19); parameters `cue_params.<name>`.",
     ("ConstantVelocityParams", "jump_scale"): "Noise factor of those particles.",
     ("NoiseConfig", "std"): "Sensor noise, grey levels (Gaussian standard deviation).",
     ("NoiseConfig", "blur"): "Optical blur, Gaussian sigma in pixels.",
@@ -80,7 +100,10 @@ FALLBACK = {
     ("ScenarioConfig", "name"): "Name of the scene (shown in reports).",
     ("ScenarioConfig", "description"): "One line describing the scene.",
     ("SimulateConfig", "fps"): "Frame rate of the rendered scene.",
-    ("SequenceSourceConfig", "kind"): "`sequence`: read `sequence=PATH`, else render the built-in scene.",
+    (
+        "SequenceSourceConfig",
+        "kind",
+    ): "`sequence`: read `sequence=PATH`, else render the built-in scene.",
 }
 
 
@@ -155,14 +178,19 @@ def describe(cls: type | None) -> dict[str, str]:
         if dataclasses.is_dataclass(klass):
             out.update(_attributes_section(klass.__doc__ or ""))
             out.update(_attribute_docstrings(klass))
-            out.update({f: d for (c, f), d in FALLBACK.items() if c == klass.__name__ and f not in out})
+            out.update(
+                {f: d for (c, f), d in FALLBACK.items() if c == klass.__name__ and f not in out}
+            )
     return out
 
 
 def field_types(cls: type | None) -> dict[str, str]:
     if cls is None or not dataclasses.is_dataclass(cls):
         return {}
-    return {f.name: str(f.type).replace("typing.", "").replace("Optional", "optional") for f in dataclasses.fields(cls)}
+    return {
+        f.name: str(f.type).replace("typing.", "").replace("Optional", "optional")
+        for f in dataclasses.fields(cls)
+    }
 
 
 # --- values from Hydra ----------------------------------------------------------------------
@@ -188,7 +216,9 @@ def _value(value: Any) -> str:
     return f"`{text}`"
 
 
-def rows(node: Any, prefix: str = "", skip: tuple[str, ...] = ()) -> list[tuple[str, str, str, str]]:
+def rows(
+    node: Any, prefix: str = "", skip: tuple[str, ...] = ()
+) -> list[tuple[str, str, str, str]]:
     """``(key, type, default, description)`` of every leaf of a composed config node."""
     from omegaconf import DictConfig, ListConfig, OmegaConf
 
@@ -210,7 +240,14 @@ def rows(node: Any, prefix: str = "", skip: tuple[str, ...] = ()) -> list[tuple[
                     out.extend(nested)
                     continue
         element = getattr(getattr(child, "_metadata", None), "element_type", None)
-        out.append((path, types.get(key, ""), _value(node[key]) if not child._is_missing() else "`??? (required)`", docs.get(key, "")))
+        out.append(
+            (
+                path,
+                types.get(key, ""),
+                _value(node[key]) if not child._is_missing() else "`??? (required)`",
+                docs.get(key, ""),
+            )
+        )
         if isinstance(child, ListConfig) and dataclasses.is_dataclass(element):
             out.extend(dataclass_rows(element, f"{path}[]."))
     return out
@@ -233,7 +270,9 @@ def _table(items: list[tuple[str, str, str, str]]) -> list[str]:
 def own_entry_points() -> list[str]:
     """Entry-point names of cuetrack's own distribution (the page ignores third-party plugins)."""
     return sorted(
-        ep.name for ep in md.entry_points(group="cuetrack") if ep.dist is not None and ep.dist.name == "cuetrack"
+        ep.name
+        for ep in md.entry_points(group="cuetrack")
+        if ep.dist is not None and ep.dist.name == "cuetrack"
     )
 
 
@@ -244,7 +283,11 @@ def yaml_options(group: str) -> list[str]:
 
 def first_comment(group: str, name: str) -> str:
     text = importlib.resources.files("cuetrack.conf").joinpath(group, f"{name}.yaml").read_text()
-    lines = [ln[1:].strip() for ln in text.splitlines() if ln.startswith("#") and not ln.startswith("# @package")]
+    lines = [
+        ln[1:].strip()
+        for ln in text.splitlines()
+        if ln.startswith("#") and not ln.startswith("# @package")
+    ]
     return _one_line(" ".join(lines[:3])) if lines else ""
 
 
@@ -299,8 +342,13 @@ def _generate(registry: Any) -> str:
     with initialize_config_module(config_module="cuetrack.conf", version_base="1.3"):
         composed = {name: compose(config_name=name) for name in COMMANDS}
         trackers = registry.names("tracker")
-        tracker_cfgs = {t: compose(config_name="track", overrides=[f"tracker={t}"]).tracker for t in trackers}
-        source_cfgs = {s: compose(config_name="track", overrides=[f"source={s}"]).source for s in yaml_options("source")}
+        tracker_cfgs = {
+            t: compose(config_name="track", overrides=[f"tracker={t}"]).tracker for t in trackers
+        }
+        source_cfgs = {
+            s: compose(config_name="track", overrides=[f"source={s}"]).source
+            for s in yaml_options("source")
+        }
         hydra_run = compose(config_name="track", return_hydra_config=True).hydra
     GlobalHydra.instance().clear()
 
@@ -358,15 +406,27 @@ def _generate(registry: Any) -> str:
     import yaml as pyyaml
 
     for scenario in yaml_options("scenario"):
-        text = importlib.resources.files("cuetrack.conf").joinpath("scenario", f"{scenario}.yaml").read_text()
+        text = (
+            importlib.resources.files("cuetrack.conf")
+            .joinpath("scenario", f"{scenario}.yaml")
+            .read_text()
+        )
         data = pyyaml.safe_load(text)
-        out.append(f"| `{scenario}` | {data.get('duration', ScenarioConfig.duration)} | {data.get('description', '')} |")
-    out += ["", "Keys of a scenario (`scenario.<key>` on the command line), with the schema's defaults:", ""]
+        out.append(
+            f"| `{scenario}` | {data.get('duration', ScenarioConfig.duration)} | {data.get('description', '')} |"
+        )
+    out += [
+        "",
+        "Keys of a scenario (`scenario.<key>` on the command line), with the schema's defaults:",
+        "",
+    ]
     out += _table(dataclass_rows(ScenarioConfig, "scenario."))
     out.append("")
     out += ["## `experiment` (`cuetrack-eval`)", ""]
     for exp in yaml_options("experiment"):
-        out.append(f"- `experiment={exp}`: {first_comment('experiment', exp)} See `conf/experiment/{exp}.yaml`.")
+        out.append(
+            f"- `experiment={exp}`: {first_comment('experiment', exp)} See `conf/experiment/{exp}.yaml`."
+        )
     out += [
         "",
         "## `hydra` (every Hydra command; `conf/hydra/default.yaml`)",

@@ -152,8 +152,7 @@ class AdaptiveCue(Cue, Protocol):
     estimated state (``N = 1``) and the step's normalised weights' effective sample size.
     """
 
-    def end_step(self, frame: Frame, estimate_views: ParticleViews, estimate: Estimate) -> None:
-        ...
+    def end_step(self, frame: Frame, estimate_views: ParticleViews, estimate: Estimate) -> None: ...
 
 
 @dataclass

@@ -43,10 +43,14 @@ def stereo_rig() -> Rig:
 def _texture(points: np.ndarray, frequency: float) -> np.ndarray:
     """``(M,)`` smooth pattern in [-1, 1] of 3D points ``(M, 3)`` (the same surface in every view)."""
     x, y, z = points[:, 0], points[:, 1], points[:, 2]
-    return np.sin(frequency * x + 1.3 * np.sin(0.7 * frequency * y)) * np.cos(0.8 * frequency * y + z)
+    return np.sin(frequency * x + 1.3 * np.sin(0.7 * frequency * y)) * np.cos(
+        0.8 * frequency * y + z
+    )
 
 
-def render_view(rig: Rig, cam: int, head: np.ndarray = HEAD, radius: float = HEAD_RADIUS) -> np.ndarray:
+def render_view(
+    rig: Rig, cam: int, head: np.ndarray = HEAD, radius: float = HEAD_RADIUS
+) -> np.ndarray:
     """Ray-cast camera ``cam``'s ``(H, W, 3) uint8`` BGR image of the scene."""
     camera = rig.cameras[cam]
     v, u = np.mgrid[0 : camera.height, 0 : camera.width]
@@ -119,7 +123,16 @@ class Scene:
         """What a face detector would report: the projected head's box in every camera."""
         centres, radii, _ = self.rig.project(self.head[None, :], np.array([self.radius]))
         boxes = [
-            np.array([centres[c, 0, 0] - radii[c, 0], centres[c, 0, 1] - radii[c, 0], 2 * radii[c, 0], 2 * radii[c, 0]]).round().astype(int)
+            np.array(
+                [
+                    centres[c, 0, 0] - radii[c, 0],
+                    centres[c, 0, 1] - radii[c, 0],
+                    2 * radii[c, 0],
+                    2 * radii[c, 0],
+                ]
+            )
+            .round()
+            .astype(int)
             for c in range(self.rig.n_cameras)
         ]
         return TargetInfo(position=self.head.copy(), radius=self.radius, face_boxes=boxes)
@@ -147,7 +160,9 @@ class Scene:
 
 def raycast_scene() -> Scene:
     rig = stereo_rig()
-    return Scene(rig, tuple(render_view(rig, c) for c in range(rig.n_cameras)), HEAD.copy(), HEAD_RADIUS)
+    return Scene(
+        rig, tuple(render_view(rig, c) for c in range(rig.n_cameras)), HEAD.copy(), HEAD_RADIUS
+    )
 
 
 def simulator_scene() -> Scene:
@@ -160,7 +175,9 @@ def simulator_scene() -> Scene:
     truth = source.truth_at(0)
     images = source.frame(0).images
     assert all(image is not None for image in images)
-    return Scene(source.rig, tuple(images), np.asarray(truth[:3], dtype=np.float64), float(truth[3]))
+    return Scene(
+        source.rig, tuple(images), np.asarray(truth[:3], dtype=np.float64), float(truth[3])
+    )
 
 
 @pytest.fixture(scope="session", params=["raycast", "simulator"])

@@ -32,7 +32,12 @@ CUE_NAMES = REGISTRY.names("cue")
 # motion) are not checked for it.
 IMAGE_PLANE = "image-plane"  # 0.5 m left, right, up and down: the head moves in the images
 DEPTH = "depth"  # 0.5 m nearer and farther: the head moves along the cameras' axes
-LOCALISING_CUES = {"skin": IMAGE_PLANE, "body": IMAGE_PLANE, "stereo": DEPTH, "outline": IMAGE_PLANE}
+LOCALISING_CUES = {
+    "skin": IMAGE_PLANE,
+    "body": IMAGE_PLANE,
+    "stereo": DEPTH,
+    "outline": IMAGE_PLANE,
+}
 # The stereo cue compares cameras with each other: it fixes depth, but a particle on the shirt at
 # the right depth is as consistent as one on the head, so it is not marked for the image plane.
 DISPLACEMENTS_M = {
@@ -83,7 +88,9 @@ def test_builds_a_cue(cue_name, scene):
     assert callable(cue.start) and callable(cue.log_likelihood)
 
 
-@pytest.mark.parametrize("missing", [None, 0, 1], ids=["both-images", "no-left-image", "no-right-image"])
+@pytest.mark.parametrize(
+    "missing", [None, 0, 1], ids=["both-images", "no-left-image", "no-right-image"]
+)
 def test_many_awkward_particles_give_finite_float64(started, scene, rng, missing):
     states = scene.awkward_states(rng, 300)
     frame = scene.frame(missing=missing)
@@ -100,7 +107,9 @@ def test_many_awkward_particles_give_finite_float64(started, scene, rng, missing
 @pytest.mark.parametrize("missing", [None, 1], ids=["both-images", "no-right-image"])
 def test_one_particle_gives_finite_float64(started, scene, position, missing):
     frame = scene.frame(missing=missing)
-    out = started.log_likelihood(scene.views(make_states(np.array([position]), radius=0.1), frame), frame)
+    out = started.log_likelihood(
+        scene.views(make_states(np.array([position]), radius=0.1), frame), frame
+    )
     assert isinstance(out, np.ndarray) and out.dtype == np.float64 and out.shape == (1,)
     assert np.all(np.isfinite(out))
 
@@ -118,7 +127,9 @@ def test_deterministic(cue_name, scene, rng):
     for _ in range(2):  # a fresh cue and a fresh frame each time
         cue = build_cue(cue_name, scene.rig)
         frame = scene.frame()
-        cue.start(frame, scene.views(scene.start_states(np.random.default_rng(7)), frame), scene.target())
+        cue.start(
+            frame, scene.views(scene.start_states(np.random.default_rng(7)), frame), scene.target()
+        )
         views = scene.views(states, frame)
         results.append(cue.log_likelihood(views, frame))
         results.append(cue.log_likelihood(views, frame))  # again on the same frame (its cache warm)
@@ -147,12 +158,16 @@ def test_permutation_equivariant(started, scene, rng):
 
 
 def test_true_head_beats_a_head_half_a_metre_away(cue_name, started, scene):
-    kind = LOCALISING_CUES.get(cue_name) or (IMAGE_PLANE if getattr(started, "localises_head", False) is True else None)
+    kind = LOCALISING_CUES.get(cue_name) or (
+        IMAGE_PLANE if getattr(started, "localises_head", False) is True else None
+    )
     if kind is None:
         pytest.skip(f"cue '{cue_name}' does not declare localises_head = True")
     offsets = np.array(DISPLACEMENTS_M[kind])
     positions = np.vstack([scene.head, scene.head + offsets])
     frame = scene.frame()
-    out = started.log_likelihood(scene.views(make_states(positions, radius=scene.radius), frame), frame)
+    out = started.log_likelihood(
+        scene.views(make_states(positions, radius=scene.radius), frame), frame
+    )
     labels = ["truth", *(str(tuple(float(x) for x in o)) for o in offsets)]
     assert np.all(out[0] > out[1:]), dict(zip(labels, out.round(3)))

@@ -48,7 +48,14 @@ sys.modules.setdefault("docs_helpers", sys.modules[__name__])
 SMALL: dict[str, list[str]] = {
     "cuetrack-track": ["n_frames=8", "max_frames=8", "progress=false"],
     "cuetrack-simulate": ["n_frames=8", "progress=false"],
-    "cuetrack-eval": ["n_frames=8", "max_frames=8", "scene.width=160", "scene.height=120", "progress=false", "report.plots=false"],
+    "cuetrack-eval": [
+        "n_frames=8",
+        "max_frames=8",
+        "scene.width=160",
+        "scene.height=120",
+        "progress=false",
+        "report.plots=false",
+    ],
     "cuetrack-import": ["max_frames=8"],
     "cuetrack-render-video": ["max_frames=8", "progress=false"],
 }
@@ -86,7 +93,9 @@ def parse_blocks(path: Path) -> list[Block]:
     for match in FENCE.finditer(text):
         before = text[: match.start()].rstrip().splitlines()
         markers = []
-        while before and before[-1].strip().startswith("<!--") and before[-1].strip().endswith("-->"):
+        while (
+            before and before[-1].strip().startswith("<!--") and before[-1].strip().endswith("-->")
+        ):
             marker = MARKER.search(before.pop().strip())
             markers.append(marker["text"] if marker else "")
         line = text.count("\n", 0, match.start()) + 1
@@ -227,7 +236,9 @@ class Workspace:
         where = f"{block.id}: `{command}`"
         assert proc.returncode == want_code, f"{where} exited {proc.returncode}:\n{output[-3000:]}"
         missing = output_matches(expected, output)
-        assert missing is None, f"{where}: expected line not in the output: {missing!r}\n{output[-3000:]}"
+        assert missing is None, (
+            f"{where}: expected line not in the output: {missing!r}\n{output[-3000:]}"
+        )
 
 
 @pytest.fixture(scope="session")

@@ -46,7 +46,9 @@ def test_every_key_of_the_plain_commands_is_documented(name, module):
 
 @pytest.mark.parametrize("name", ["cuetrack-train-skin", "cuetrack-plugins"])
 def test_every_flag_of_the_argparse_commands_is_documented(name):
-    helptext = subprocess.run([str(BIN / name), "--help"], capture_output=True, text=True, check=True).stdout
+    helptext = subprocess.run(
+        [str(BIN / name), "--help"], capture_output=True, text=True, check=True
+    ).stdout
     flags = sorted(set(re.findall(r"(--[a-z][a-z-]+)", helptext)) - {"--help"})
     assert flags
     body = section(name)

@@ -45,7 +45,9 @@ def options_of(loader, group: str) -> list[str]:
 def test_every_group_is_known(hydra_context):
     _, loader = hydra_context
     groups = {g for g in loader.list_groups("") if g not in INTERNAL}
-    assert groups == {g for g in GROUP_USERS if "/" not in g}, "a new config group: add it to GROUP_USERS"
+    assert groups == {g for g in GROUP_USERS if "/" not in g}, (
+        "a new config group: add it to GROUP_USERS"
+    )
     for group in GROUP_USERS:
         assert options_of(loader, group), group
 
@@ -63,7 +65,11 @@ def cases() -> list[tuple[str, str]]:
 @pytest.mark.parametrize("group, option", cases(), ids=lambda v: str(v))
 def test_option_composes_for_every_command_using_it(hydra_context, group, option):
     for command in GROUP_USERS[group]:
-        cfg = compose(config_name=command, overrides=[f"{group}={option}"], return_hydra_config=group.startswith("hydra"))
+        cfg = compose(
+            config_name=command,
+            overrides=[f"{group}={option}"],
+            return_hydra_config=group.startswith("hydra"),
+        )
         check_config(cfg)  # registry names (cues, motion, ...) exist
         if group == "tracker":
             assert cfg.tracker._name == option

@@ -21,7 +21,9 @@ def test_checked_in_config_reference_is_the_generated_one():
     generator = load_generator()
     expected = generator.generate()
     actual = (DOCS / "reference" / "config.md").read_text(encoding="utf-8")
-    assert actual == expected, "docs/reference/config.md is out of date: run python docs/gen_reference.py"
+    assert actual == expected, (
+        "docs/reference/config.md is out of date: run python docs/gen_reference.py"
+    )
 
 
 def test_the_page_names_every_key_of_the_particle_filter_and_its_components():

@@ -24,4 +24,6 @@ def test_the_howto_pages_quote_their_examples():
 def test_excerpt_is_verbatim(page, block, path):
     source = REPO / path
     assert source.is_file(), f"{block.id}: {path} does not exist"
-    assert block.body.strip() and block.body in source.read_text(encoding="utf-8"), f"{block.id} misquotes {path}"
+    assert block.body.strip() and block.body in source.read_text(encoding="utf-8"), (
+        f"{block.id} misquotes {path}"
+    )

@@ -19,7 +19,15 @@ from docs_helpers import REPO, SHARED_DATA
 
 BIN = Path(sys.executable).parent
 EXPERIMENTS = sorted(p.stem for p in (REPO / "conf" / "experiment").glob("*.yaml"))
-TINY = ["seed=0", "n_frames=8", "max_frames=8", "scene.width=160", "scene.height=120", "progress=false", "report.plots=false"]
+TINY = [
+    "seed=0",
+    "n_frames=8",
+    "max_frames=8",
+    "scene.width=160",
+    "scene.height=120",
+    "progress=false",
+    "report.plots=false",
+]
 
 
 @pytest.mark.parametrize("experiment", EXPERIMENTS)
@@ -30,14 +38,33 @@ def test_experiment_smoke_runs_on_a_tiny_scene(tmp_path, scene_cache, experiment
     if real.is_dir():
         sequence = tmp_path / "real"
         subprocess.run(
-            [str(BIN / "cuetrack-import"), "caliscope", str(real), "cams=[0,1]", f"out={sequence}", "max_frames=4"],
-            check=True, capture_output=True, env=env,
+            [
+                str(BIN / "cuetrack-import"),
+                "caliscope",
+                str(real),
+                "cams=[0,1]",
+                f"out={sequence}",
+                "max_frames=4",
+            ],
+            check=True,
+            capture_output=True,
+            env=env,
         )
         env["CUETRACK_REAL_SEQUENCE"] = str(sequence)
     sweep = tmp_path / "sweep"
     proc = subprocess.run(
-        [str(BIN / "cuetrack-eval"), "-m", f"experiment={experiment}", *TINY, f"hydra.sweep.dir={sweep}"],
-        capture_output=True, text=True, env=env, cwd=tmp_path, timeout=600,
+        [
+            str(BIN / "cuetrack-eval"),
+            "-m",
+            f"experiment={experiment}",
+            *TINY,
+            f"hydra.sweep.dir={sweep}",
+        ],
+        capture_output=True,
+        text=True,
+        env=env,
+        cwd=tmp_path,
+        timeout=600,
     )
     assert proc.returncode == 0, proc.stderr[-3000:]
     assert (sweep / "report.md").is_file() and (sweep / "results.csv").is_file()
@@ -46,4 +73,6 @@ def test_experiment_smoke_runs_on_a_tiny_scene(tmp_path, scene_cache, experiment
     done = [j for j in jobs if (j / "metrics.json").is_file()]
     assert done, proc.stdout[-2000:]
     config = yaml.safe_load((done[0] / "config.yaml").read_text())
-    assert config["scene"]["width"] == 160, "the command line must override the experiment's scene size"
+    assert config["scene"]["width"] == 160, (
+        "the command line must override the experiment's scene size"
+    )

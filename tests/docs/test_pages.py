@@ -24,8 +24,12 @@ def test_relative_links_resolve(page):
             continue
         assert (page.parent / target).exists(), f"{page.name}: broken link {target}"
     for target, anchor in re.findall(r"\]\(([^)#\s]+\.md)#([^)]+)\)", text):
-        headings = re.findall(r"^#+ (.+)$", (page.parent / target).read_text(encoding="utf-8"), re.M)
-        assert anchor in {_anchor(h) for h in headings}, f"{page.name}: no heading #{anchor} in {target}"
+        headings = re.findall(
+            r"^#+ (.+)$", (page.parent / target).read_text(encoding="utf-8"), re.M
+        )
+        assert anchor in {_anchor(h) for h in headings}, (
+            f"{page.name}: no heading #{anchor} in {target}"
+        )
 
 
 def test_the_model_page_numbers_every_equation_of_the_paper():
@@ -36,5 +40,10 @@ def test_the_model_page_numbers_every_equation_of_the_paper():
 
 def test_the_readme_links_the_documentation():
     readme = (REPO / "README.md").read_text(encoding="utf-8")
-    for page in ["docs/index.md", "docs/tutorial/first-tracker.md", "docs/reference/hooks.md", "docs/explanation/probabilistic-model.md"]:
+    for page in [
+        "docs/index.md",
+        "docs/tutorial/first-tracker.md",
+        "docs/reference/hooks.md",
+        "docs/explanation/probabilistic-model.md",
+    ]:
         assert f"({page})" in readme, page

@@ -16,7 +16,9 @@ from cuetrack.sim import ensure_sequence
 @pytest.fixture(scope="module")
 def walk(tmp_path_factory):
     """The first 4 s of the built-in ``walk`` scene (60 frames, 640x480, 15 fps)."""
-    return SequenceFolder(ensure_sequence("walk", seed=0, n_frames=60, cache_dir=tmp_path_factory.mktemp("sim")))
+    return SequenceFolder(
+        ensure_sequence("walk", seed=0, n_frames=60, cache_dir=tmp_path_factory.mktemp("sim"))
+    )
 
 
 def _run(source, tracker_name: str, seed: int, **overrides):
@@ -26,9 +28,13 @@ def _run(source, tracker_name: str, seed: int, **overrides):
     extra = [f"tracker.{k}={v}" for k, v in overrides.items()]
     with initialize_config_module(config_module="cuetrack.conf", version_base="1.3"):
         cfg = compose(config_name="track", overrides=[f"tracker={tracker_name}", *extra])
-    tracker = build_tracker(cfg.tracker, BuildContext(registry=host.registry, rig=source.rig, seed=seed))
+    tracker = build_tracker(
+        cfg.tracker, BuildContext(registry=host.registry, rig=source.rig, seed=seed)
+    )
     result = run_tracker(tracker, source)
-    return result, evaluate_run(result.frames, result.positions, source.groundtruth, result.timestamps)
+    return result, evaluate_run(
+        result.frames, result.positions, source.groundtruth, result.timestamps
+    )
 
 
 def test_particle_filter_on_walk_is_accurate_and_deterministic(walk):

@@ -96,7 +96,15 @@ def test_single_run_writes_metrics_tracks_and_config(tmp_path, sequence):
     assert metrics["fps"] > 0
     assert metrics["mean_error_cm"] < 15.0  # the face is found and triangulated
     assert metrics["median_error_cm"] <= metrics["p95_error_cm"]
-    for key in ("rmse_cm", "xz_mean_cm", "y_std_cm", "lost_frames", "time_to_acquire_s", "mota", "motp_mm"):
+    for key in (
+        "rmse_cm",
+        "xz_mean_cm",
+        "y_std_cm",
+        "lost_frames",
+        "time_to_acquire_s",
+        "mota",
+        "motp_mm",
+    ):
         assert key in metrics
     assert metrics["truth_frames"] == N_FRAMES - len(ABSENT)
     tracks = read_tracks(run_dir / "tracks.csv")
@@ -145,7 +153,13 @@ def test_multirun_parallel_sweep_writes_report(tmp_path, sequence):
     assert proc.returncode == 0, proc.stderr
     jobs = sorted(p.parent.name for p in sweep.glob("*/metrics.json"))
     assert jobs == ["0", "1"]
-    for name in ("report.md", "results.csv", "plots/trajectories_pasted.png", "plots/error_pasted.png", "plots/bars.png"):
+    for name in (
+        "report.md",
+        "results.csv",
+        "plots/trajectories_pasted.png",
+        "plots/error_pasted.png",
+        "plots/bars.png",
+    ):
         assert (sweep / name).is_file(), name
     report = (sweep / "report.md").read_text()
     assert "particle_filter vs triangulation_kalman" in report
@@ -243,7 +257,10 @@ def test_paper_experiment_sweeps_trackers_sequences_and_seeds(monkeypatch, tmp_p
     monkeypatch.setenv("CUETRACK_REAL_SEQUENCE", str(tmp_path / "real"))
     jobs = sweep_jobs("eval", ["-m", "experiment=paper"])
     assert len(jobs) == 2 * 9 * 2  # trackers x (8 scenarios + the real recording) x seeds
-    values = {k: {o.split("=", 1)[1] for job in jobs for o in job if o.startswith(k + "=")} for k in ("tracker", "seed")}
+    values = {
+        k: {o.split("=", 1)[1] for job in jobs for o in job if o.startswith(k + "=")}
+        for k in ("tracker", "seed")
+    }
     assert values == {"tracker": {"particle_filter", "triangulation_kalman"}, "seed": {"0", "1"}}
     sequences = {o.split("=", 1)[1] for job in jobs for o in job if o.startswith("sequence=")}
     assert str(tmp_path / "real") in sequences and "sim\\:leave_return" in sequences
@@ -271,7 +288,9 @@ def test_paper_experiment_smoke_on_tiny_scenes(tmp_path):
         capture_output=True,
         text=True,
         cwd=tmp_path,
-        env=dict(os.environ, CUETRACK_CACHE=str(tmp_path / "cache"), CUETRACK_REAL_SEQUENCE=str(env_real)),
+        env=dict(
+            os.environ, CUETRACK_CACHE=str(tmp_path / "cache"), CUETRACK_REAL_SEQUENCE=str(env_real)
+        ),
         timeout=600,
     )
     assert proc.returncode == 0, proc.stderr

@@ -41,9 +41,16 @@ except md.PackageNotFoundError:
 
 
 def _run(tmp_path: Path, script: str, *args: str) -> subprocess.CompletedProcess:
-    env = dict(os.environ, CUETRACK_RUNS_DIR=str(tmp_path / "runs"), CUETRACK_CACHE=str(tmp_path / "cache"))
+    env = dict(
+        os.environ, CUETRACK_RUNS_DIR=str(tmp_path / "runs"), CUETRACK_CACHE=str(tmp_path / "cache")
+    )
     return subprocess.run(
-        [str(BIN / script), *args], capture_output=True, text=True, env=env, timeout=300, cwd=tmp_path
+        [str(BIN / script), *args],
+        capture_output=True,
+        text=True,
+        env=env,
+        timeout=300,
+        cwd=tmp_path,
     )
 
 
@@ -70,7 +77,9 @@ def sequence(tmp_path_factory) -> Path:
     rig = _rig()
     with SequenceWriter(path, rig, fps=10.0, name="pasted") as writer:
         for i in range(N_FRAMES):
-            writer.write(i, render_head_views(rig, template, _head_at(i), 0.09, backgrounds), i / 10.0)
+            writer.write(
+                i, render_head_views(rig, template, _head_at(i), 0.09, backgrounds), i / 10.0
+            )
             writer.write_truth(i, _head_at(i), 0.09)
     return path
 

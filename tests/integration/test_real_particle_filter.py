@@ -50,10 +50,14 @@ def _track(rig, frames, cams: list[int], overrides: list[str]) -> np.ndarray:
     host = prepare_plugins()
     with initialize_config_module(config_module="cuetrack.conf", version_base="1.3"):
         cfg = compose(config_name="track", overrides=overrides)
-    tracker = build_tracker(cfg.tracker, BuildContext(registry=host.registry, rig=rig.subset(cams), seed=0))
+    tracker = build_tracker(
+        cfg.tracker, BuildContext(registry=host.registry, rig=rig.subset(cams), seed=0)
+    )
     out = np.full((len(frames), 3), np.nan)
     for i, frame in enumerate(frames):
-        estimate = tracker.step(Frame(frame.index, frame.timestamp, tuple(frame.images[c] for c in cams)))
+        estimate = tracker.step(
+            Frame(frame.index, frame.timestamp, tuple(frame.images[c] for c in cams))
+        )
         if estimate.has_position:
             out[i] = estimate.position
     # The subset rig is referenced to its first camera: back to the rig's reference frame.
@@ -64,7 +68,9 @@ def _median_face_widths(rig, positions: np.ndarray, frames, cams: list[int]) -> 
     """Per camera of ``cams``: median distance of the projected estimate to the nearest face."""
     from cuetrack.evaluation.face_reprojection import nearest_face_distances
 
-    checked = (tuple(image if c in cams else None for c, image in enumerate(f.images)) for f in frames)
+    checked = (
+        tuple(image if c in cams else None for c, image in enumerate(f.images)) for f in frames
+    )
     _, widths, _ = nearest_face_distances(rig, positions, checked, FaceSearch(FaceSearchConfig()))
     out = []
     for c in cams:

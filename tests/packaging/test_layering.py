@@ -37,8 +37,10 @@ def test_source_roots_are_not_packages():
 def test_no_generic_imports_anywhere():
     banned = {"framework", "plugins", "conf"}
     offenders = []
-    for p in list(REPO.glob("framework/**/*.py")) + list(REPO.glob("plugins/**/*.py")) + list(
-        REPO.glob("tests/**/*.py")
+    for p in (
+        list(REPO.glob("framework/**/*.py"))
+        + list(REPO.glob("plugins/**/*.py"))
+        + list(REPO.glob("tests/**/*.py"))
     ):
         if any(n.split(".")[0] in banned for n in _imports(p)):
             offenders.append(str(p.relative_to(REPO)))

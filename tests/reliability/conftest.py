@@ -137,7 +137,12 @@ def environment(runs_dir: Path) -> dict[str, str]:
 def run_command(name: str, *args: str, cwd: Path, runs_dir: Path, timeout: float = 300) -> Run:
     """Run an installed console script in ``cwd`` with its runs folder at ``runs_dir``."""
     proc = subprocess.run(
-        command(name, *args), capture_output=True, text=True, env=environment(runs_dir), cwd=cwd, timeout=timeout
+        command(name, *args),
+        capture_output=True,
+        text=True,
+        env=environment(runs_dir),
+        cwd=cwd,
+        timeout=timeout,
     )
     return Run(proc.returncode, proc.stdout, proc.stderr)
 

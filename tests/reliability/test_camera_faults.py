@@ -60,21 +60,29 @@ class Tracked:
         return slice(int(np.ceil(t0 * self.fps - 1e-9)), int(np.ceil(t1 * self.fps - 1e-9)))
 
 
-def track(sequence: Path, health: CameraHealthConfig | None = None, max_frames: int | None = None) -> Tracked:
+def track(
+    sequence: Path, health: CameraHealthConfig | None = None, max_frames: int | None = None
+) -> Tracked:
     source = SequenceFolder(sequence)
     tracker = compose_tracker(source.rig)
     spread: list[float] = []
 
     def cloud(frame: Frame, estimate) -> None:
         states = tracker.states
-        spread.append(np.nan if states is None else float(np.linalg.norm(states[:, :3].std(axis=0))))
+        spread.append(
+            np.nan if states is None else float(np.linalg.norm(states[:, :3].std(axis=0)))
+        )
 
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        result = run_tracker(tracker, source, on_estimate=cloud, camera_health=health, max_frames=max_frames)
+        result = run_tracker(
+            tracker, source, on_estimate=cloud, camera_health=health, max_frames=max_frames
+        )
     truth = source.groundtruth.xyz[: len(result.frames)]  # every frame has a truth row
     error = 100 * np.linalg.norm(result.positions - truth, axis=1)
-    return Tracked(result, error, 100 * np.array(spread), [str(w.message) for w in caught], source.fps)
+    return Tracked(
+        result, error, 100 * np.array(spread), [str(w.message) for w in caught], source.fps
+    )
 
 
 @pytest.fixture(scope="module")
@@ -140,7 +148,9 @@ def test_the_error_is_back_to_normal_within_a_second_of_each_fault(tracked):
 
 def test_without_the_health_check_a_frozen_camera_drags_the_track_away(fault_sequence, tracked):
     t0, t1 = FAULTS["frozen"]
-    unchecked = track(fault_sequence, CameraHealthConfig(enabled=False), max_frames=int((t1 + 1.0) * 15))
+    unchecked = track(
+        fault_sequence, CameraHealthConfig(enabled=False), max_frames=int((t1 + 1.0) * 15)
+    )
     window = unchecked.frames_of(t0, t1 + 1.0)
     assert unchecked.result.camera_faults == {}
     assert np.max(unchecked.error_cm[window]) > 3 * np.max(tracked.error_cm[window]), (
@@ -155,10 +165,15 @@ def test_the_command_line_shows_one_line_per_fault_and_a_summary(cli_run):
     lines = [ln for ln in stderr.splitlines() if ln.startswith("cuetrack: warning: ")]
     assert "cuetrack: warning: camera 1: black images from frame 30 (t=2.00 s); treated as unobserved " \
            "until it recovers" in lines  # fmt: skip
-    assert any(ln.startswith("cuetrack: warning: camera 1: frozen images from frame 68") for ln in lines)
+    assert any(
+        ln.startswith("cuetrack: warning: camera 1: frozen images from frame 68") for ln in lines
+    )
     assert sum("cannot be read" in ln for ln in lines) == 18
     assert len(lines) == 20
-    assert "camera faults (treated as unobserved): camera 1 black 18 frames, camera 1 frozen 18 frames" in stdout
+    assert (
+        "camera faults (treated as unobserved): camera 1 black 18 frames, camera 1 frozen 18 frames"
+        in stdout
+    )
     assert "unreadable images skipped: 18" in stdout
     tracks = read_tracks(out)
     assert len(tracks["frame"]) == 150 and set(tracks["state"]) == {"tracking"}
@@ -213,7 +228,12 @@ def test_all_particles_impossible_reinitialises_and_never_emits_nan(rng, caplog)
     tracker = blinded_tracker(-np.inf, rng)
     with caplog.at_level(logging.WARNING, logger="cuetrack.filtering.particle_filter"):
         estimates = [tracker.step(Frame(i, i / 10.0, IMAGES)) for i in range(7)]
-    assert [e.state for e in estimates] == ["tracking"] * 3 + ["lost", "lost", "tracking", "tracking"]
+    assert [e.state for e in estimates] == ["tracking"] * 3 + [
+        "lost",
+        "lost",
+        "tracking",
+        "tracking",
+    ]
     for e in estimates:
         assert np.all(np.isfinite(e.position)) == (e.state == "tracking")
     assert "frame 3: all particle likelihoods are zero; re-initialising" in caplog.text

@@ -47,14 +47,19 @@ def test_state_goes_tracking_lost_detecting_tracking(run):
     tracks, in_view, _ = run
     states = list(tracks["state"])
     assert len(states) == 110
-    assert [state for state, _ in itertools.groupby(states)] == ["tracking", "lost", "detecting", "tracking"]
+    assert [state for state, _ in itertools.groupby(states)] == [
+        "tracking",
+        "lost",
+        "detecting",
+        "tracking",
+    ]
 
 
 def test_the_track_is_lost_after_the_person_left(run):
     tracks, in_view, _ = run
     left = int(np.argmin(in_view))  # first frame with the head in no view
     lost = list(tracks["state"]).index("lost")
-    assert not in_view[left:lost + 1].any()
+    assert not in_view[left : lost + 1].any()
     assert (lost - left) / FPS <= LOSS_TIME_S + 0.2, (left, lost)
 
 
@@ -88,5 +93,7 @@ def test_the_person_is_found_again_soon_after_coming_back(run):
     # when the face turns to the cameras.
     assert (found - back) / FPS < 0.6, (back, found)
     truth = source.groundtruth.xyz
-    error = np.linalg.norm(np.column_stack([tracks[k] for k in "xyz"])[found:] - truth[found:], axis=1)
+    error = np.linalg.norm(
+        np.column_stack([tracks[k] for k in "xyz"])[found:] - truth[found:], axis=1
+    )
     assert np.all(error < 0.10), error.round(3)

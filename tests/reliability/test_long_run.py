@@ -44,7 +44,10 @@ def cheap_tracker(rig):
     from hydra import compose, initialize_config_module
 
     host = prepare_plugins()
-    overrides = ["tracker.n_particles=100", "tracker.initialiser_params.face_detection.use_skin_roi=false"]
+    overrides = [
+        "tracker.n_particles=100",
+        "tracker.initialiser_params.face_detection.use_skin_roi=false",
+    ]
     with initialize_config_module(config_module="cuetrack.conf", version_base="1.3"):
         cfg = compose(config_name="track", overrides=overrides)
     return build_tracker(cfg.tracker, BuildContext(registry=host.registry, rig=rig, seed=0))

@@ -14,7 +14,11 @@ class _Terminal(io.StringIO):
 
 
 def test_a_bar_is_drawn_on_a_terminal_only(monkeypatch):
-    for stream, enabled, drawn in [(_Terminal(), True, True), (io.StringIO(), True, False), (_Terminal(), False, False)]:
+    for stream, enabled, drawn in [
+        (_Terminal(), True, True),
+        (io.StringIO(), True, False),
+        (_Terminal(), False, False),
+    ]:
         monkeypatch.setattr(sys, "stderr", stream)
         with progress_bar(total=3, enabled=enabled, desc="frames", file=stream) as bar:
             for _ in range(3):

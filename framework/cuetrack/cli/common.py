@@ -170,13 +170,17 @@ def _check_hydra_groups(overrides: list[str]) -> None:
         if not group.startswith("hydra/") or override.is_delete():
             continue
         options = loader.get_group_options(group)
-        wanted = [str(v) for v in override.sweep_string_iterator()] if override.is_sweep_override() else [
-            str(override.value())
-        ]
+        wanted = (
+            [str(v) for v in override.sweep_string_iterator()]
+            if override.is_sweep_override()
+            else [str(override.value())]
+        )
         for option in wanted:
             if option not in options:
                 kind = group.split("/")[-1]
-                hint = " (is its Hydra plugin installed?)" if kind in ("launcher", "sweeper") else ""
+                hint = (
+                    " (is its Hydra plugin installed?)" if kind in ("launcher", "sweeper") else ""
+                )
                 raise CuetrackError(
                     f"{override.input_line}: no {kind} '{option}'{hint}; available: "
                     f"{', '.join(options) or 'none'}"
@@ -211,7 +215,8 @@ def validate_command_line(
     overrides = [
         o
         for o in args.overrides
-        if not (o.startswith("hydra.") or o.startswith("hydra/")) or o.startswith("hydra.searchpath=")
+        if not (o.startswith("hydra.") or o.startswith("hydra/"))
+        or o.startswith("hydra.searchpath=")
     ]
     try:
         jobs = _combinations(overrides) if args.multirun else [overrides]
@@ -269,7 +274,9 @@ def command_line_hydra(
     GlobalHydra.instance().clear()
     try:
         try:
-            Hydra.create_main_hydra2(task_name="cuetrack", config_search_path=_search_path(args, task))
+            Hydra.create_main_hydra2(
+                task_name="cuetrack", config_search_path=_search_path(args, task)
+            )
         except HydraException as exc:
             raise CuetrackError(f"command line: {hydra_error_line(exc)}") from None
         yield args
@@ -297,7 +304,9 @@ def check_config(cfg: Any) -> None:
             registry.get(kind, value)
 
 
-def run_hydra_command(config_name: str, task: Callable[[Any], Any], argv: list[str] | None = None) -> None:
+def run_hydra_command(
+    config_name: str, task: Callable[[Any], Any], argv: list[str] | None = None
+) -> None:
     """Run ``task(cfg)`` as a Hydra app named after ``config_name``, with cuetrack's error rules."""
     import hydra
 
@@ -320,8 +329,8 @@ def run_hydra_command(config_name: str, task: Callable[[Any], Any], argv: list[s
         except BrokenPipeError:  # Hydra would report it as a failed job, with a traceback
             _exit_on_broken_pipe()
 
-    main = hydra.main(version_base="1.3", config_path=f"pkg://{CONFIG_MODULE}", config_name=config_name)(
-        guarded
-    )
+    main = hydra.main(
+        version_base="1.3", config_path=f"pkg://{CONFIG_MODULE}", config_name=config_name
+    )(guarded)
     sys.argv = [sys.argv[0], *argv]
     main()

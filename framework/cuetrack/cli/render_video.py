@@ -50,7 +50,9 @@ def parse_args(argv: Sequence[str]) -> tuple[str, str, dict[str, str]]:
         sys.exit(0)
     positional = [a for a in argv if "=" not in a]
     if len(positional) != 2:
-        raise UsageError(f"expected a sequence folder and a tracks file, got {positional or 'none'}; {USAGE}")
+        raise UsageError(
+            f"expected a sequence folder and a tracks file, got {positional or 'none'}; {USAGE}"
+        )
     options: dict[str, str] = {}
     for arg in argv:
         if "=" in arg:

@@ -1,9 +1,9 @@
 """``cuetrack-track``: track one sequence (or the built-in default scene) and write tracks.csv.
 
-    cuetrack-track                                   # built-in scene, default tracker
-    cuetrack-track sequence=PATH tracker=triangulation_kalman output=tracks.csv
-    cuetrack-track 'tracker.cues=[skin,body]' tracker.n_particles=1000
-    cuetrack-track source=cameras source.devices=[0,1] source.calibration=calibration.yml record=DIR
+cuetrack-track                                   # built-in scene, default tracker
+cuetrack-track sequence=PATH tracker=triangulation_kalman output=tracks.csv
+cuetrack-track 'tracker.cues=[skin,body]' tracker.n_particles=1000
+cuetrack-track source=cameras source.devices=[0,1] source.calibration=calibration.yml record=DIR
 """
 
 from __future__ import annotations
@@ -158,7 +158,9 @@ def _track(cfg: Any) -> None:
     total = len(source) if hasattr(source, "__len__") else None
     if cfg.max_frames is not None and total is not None:
         total = min(total, int(cfg.max_frames))
-    bar = progress_bar(total=total, enabled=bool(cfg.progress), desc=f"tracking {source.name}", unit="frame")
+    bar = progress_bar(
+        total=total, enabled=bool(cfg.progress), desc=f"tracking {source.name}", unit="frame"
+    )
     # The file is opened by the first row, so a run that fails before it leaves an earlier file
     # at `out` untouched even with overwrite=true; without overwrite it is opened exclusively
     # (two runs started in the same second share a run folder).

@@ -30,18 +30,26 @@ def build_parser() -> argparse.ArgumentParser:
         prog="cuetrack-train-skin", description="Train a hue-saturation skin colour model (.npz)."
     )
     source = parser.add_argument_group("training data (either --uci or --images with --masks)")
-    source.add_argument("--uci", type=Path, help="UCI Skin Segmentation file: lines 'B G R label', 1 = skin")
+    source.add_argument(
+        "--uci", type=Path, help="UCI Skin Segmentation file: lines 'B G R label', 1 = skin"
+    )
     source.add_argument("--images", type=Path, help="folder of BGR images")
-    source.add_argument("--masks", type=Path, help="folder of skin masks (same stem as the image; white = skin)")
+    source.add_argument(
+        "--masks", type=Path, help="folder of skin masks (same stem as the image; white = skin)"
+    )
     parser.add_argument("--out", type=Path, required=True, help="model file to write (.npz)")
     parser.add_argument("--bins-h", type=int, default=30, help="hue bins (default 30)")
     parser.add_argument("--bins-s", type=int, default=32, help="saturation bins (default 32)")
     parser.add_argument(
-        "--threshold", type=float, default=PAPER_SKIN_THRESHOLD,
+        "--threshold",
+        type=float,
+        default=PAPER_SKIN_THRESHOLD,
         help=f"skin threshold for the held-out accuracy (default {PAPER_SKIN_THRESHOLD}, the paper's)",
     )
     parser.add_argument("--seed", type=int, default=0, help="seed of the 50/50 split (default 0)")
-    parser.add_argument("--provenance", default="", help="text appended to the model's provenance (e.g. a citation)")
+    parser.add_argument(
+        "--provenance", default="", help="text appended to the model's provenance (e.g. a citation)"
+    )
     return parser
 
 
@@ -73,7 +81,10 @@ def load_image_masks(images_dir: Path, masks_dir: Path) -> tuple[np.ndarray, np.
         if mask is None:
             raise DataError("cannot read mask", path=mask_path)
         if mask.shape != image.shape[:2]:
-            raise DataError(f"mask is {mask.shape[1]}x{mask.shape[0]}, image {image.shape[1]}x{image.shape[0]}", path=mask_path)
+            raise DataError(
+                f"mask is {mask.shape[1]}x{mask.shape[0]}, image {image.shape[1]}x{image.shape[0]}",
+                path=mask_path,
+            )
         pixel_chunks.append(image.reshape(-1, 3))
         label_chunks.append(mask.ravel() > 127)
     if not pixel_chunks:
@@ -132,7 +143,9 @@ def run(args: argparse.Namespace) -> str:
         pixels, is_skin, args.bins_h, args.bins_s, args.threshold, np.random.default_rng(args.seed)
     )
     model = SkinModel.from_pixels(
-        pixels[is_skin], args.bins_h, args.bins_s,
+        pixels[is_skin],
+        args.bins_h,
+        args.bins_s,
         provenance=f"{provenance}: {n_skin} skin pixels, {args.bins_h}x{args.bins_s} HS bins"
         + (f"; {args.provenance}" if args.provenance else ""),
     )

@@ -29,7 +29,11 @@ class ReportCallback(Callback):
         if options is not None and not options.get("enabled", True):
             return
         sweep_dir = Path(str(config.hydra.sweep.dir))
-        columns = list(options.get("columns") or DEFAULT_REPORT_COLUMNS) if options else DEFAULT_REPORT_COLUMNS
+        columns = (
+            list(options.get("columns") or DEFAULT_REPORT_COLUMNS)
+            if options
+            else DEFAULT_REPORT_COLUMNS
+        )
         plots = bool(options.get("plots", True)) if options is not None else True
         try:
             progress = bool(config.get("progress", True))
@@ -37,4 +41,6 @@ class ReportCallback(Callback):
         except CuetrackError as exc:
             print(f"cuetrack: report not written: {exc}", file=sys.stderr)
             return
-        print(f"report: {report.report}\nresults: {report.results}\nplots: {len(report.plots)} in {sweep_dir / 'plots'}")
+        print(
+            f"report: {report.report}\nresults: {report.results}\nplots: {len(report.plots)} in {sweep_dir / 'plots'}"
+        )

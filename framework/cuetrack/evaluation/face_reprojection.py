@@ -89,7 +89,9 @@ def caliscope_frames(session_dir: Path, cams: list[int], track_cams: list[int]):
     stamps = read_caliscope_timestamps(folder / "timestamps.csv")
     for cam in cams:
         if cam not in stamps:
-            raise DataError(f"no camera {cam} in timestamps.csv; cameras: {sorted(stamps)}", path=folder)
+            raise DataError(
+                f"no camera {cam} in timestamps.csv; cameras: {sorted(stamps)}", path=folder
+            )
     common = stamps[track_cams[0]].sync_index
     for cam in track_cams[1:]:
         common = np.intersect1d(common, stamps[cam].sync_index)
@@ -120,11 +122,17 @@ def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(prog="python -m cuetrack.evaluation.face_reprojection")
     parser.add_argument("session", type=Path, help="caliscope session folder")
     parser.add_argument("tracks", type=Path, help="tracks.csv of a sequence imported from it")
-    parser.add_argument("--track-cams", type=int, nargs="+", required=True, help="the cameras tracked (left first)")
+    parser.add_argument(
+        "--track-cams", type=int, nargs="+", required=True, help="the cameras tracked (left first)"
+    )
     parser.add_argument("--cams", type=int, nargs="+", required=True, help="cameras to check")
-    parser.add_argument("--eye-height", type=float, default=FaceSearchConfig.eye_height,
-                        help="compare with the point this many box widths above the box centre "
-                             "(0.116: the eye line, see FaceSearchConfig.eye_height)")
+    parser.add_argument(
+        "--eye-height",
+        type=float,
+        default=FaceSearchConfig.eye_height,
+        help="compare with the point this many box widths above the box centre "
+        "(0.116: the eye line, see FaceSearchConfig.eye_height)",
+    )
     args = parser.parse_args(argv)
     try:
         from cuetrack.io.calibration import load_rig
@@ -145,8 +153,10 @@ def main(argv: list[str] | None = None) -> None:
         sys.exit(2)
     has = np.all(np.isfinite(positions), axis=1)
     print(f"frames: {len(positions)}   with estimate: {100 * has.mean():.1f} %")
-    print(f"{'camera':>7} {'tracked':>8} {'frames':>7} {'median px':>10} {'median face widths':>19} {'within 0.5 w':>13}"
-          f" {'median dx':>10} {'median dy':>10}")
+    print(
+        f"{'camera':>7} {'tracked':>8} {'frames':>7} {'median px':>10} {'median face widths':>19} {'within 0.5 w':>13}"
+        f" {'median dx':>10} {'median dy':>10}"
+    )
     for c, cam in enumerate(args.cams):
         ok = np.isfinite(widths[c])
         med_px = np.median(pixels[c, ok]) if ok.any() else np.nan
@@ -154,8 +164,10 @@ def main(argv: list[str] | None = None) -> None:
         within = np.mean(widths[c, ok] < 0.5) if ok.any() else np.nan
         dx, dy = np.median(offsets[c, ok], axis=0) if ok.any() else (np.nan, np.nan)
         tracked = "yes" if cam in args.track_cams else "no"
-        print(f"{cam:>7} {tracked:>8} {int(ok.sum()):>7} {med_px:>10.1f} {med_w:>19.3f} {100 * within:>12.1f}%"
-              f" {dx:>+10.3f} {dy:>+10.3f}")
+        print(
+            f"{cam:>7} {tracked:>8} {int(ok.sum()):>7} {med_px:>10.1f} {med_w:>19.3f} {100 * within:>12.1f}%"
+            f" {dx:>+10.3f} {dy:>+10.3f}"
+        )
 
 
 def _rereferenced(rig_all: Rig, order: list[int], cams: list[int]) -> Rig:

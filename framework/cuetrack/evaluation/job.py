@@ -115,7 +115,9 @@ def run_eval_job(cfg: Any, run_dir: Path, overrides: list[str] | None = None) ->
     values["has_groundtruth"] = truth is not None
     if truth is not None:
         aligned = truth_track(result.frames, truth)
-        values.update(run_metrics(metrics, result.frames, result.positions, aligned, result.timestamps))
+        values.update(
+            run_metrics(metrics, result.frames, result.positions, aligned, result.timestamps)
+        )
     else:
         values.update(no_truth_metrics(result.positions, result.timestamps))
     values.update(
@@ -131,7 +133,11 @@ def run_eval_job(cfg: Any, run_dir: Path, overrides: list[str] | None = None) ->
         from cuetrack.viz.overlay import render_overlay_video
 
         render_overlay_video(
-            source, tracks_path, run_dir / VIDEO_FILE, max_frames=cfg.max_frames, progress=bool(cfg.progress)
+            source,
+            tracks_path,
+            run_dir / VIDEO_FILE,
+            max_frames=cfg.max_frames,
+            progress=bool(cfg.progress),
         )
     values["wall_s"] = time.perf_counter() - started
     write_metrics(run_dir / METRICS_FILE, values)

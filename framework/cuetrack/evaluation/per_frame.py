@@ -98,7 +98,9 @@ def read_visibility(folder: Path) -> dict[int, tuple[float, ...]] | None:
         with path.open(newline="", encoding="utf-8-sig") as handle:
             reader = csv.DictReader(handle)
             fields = [c.strip() for c in (reader.fieldnames or []) if c]
-            columns = [c for c in (reader.fieldnames or []) if c and c.strip().startswith("visible")]
+            columns = [
+                c for c in (reader.fieldnames or []) if c and c.strip().startswith("visible")
+            ]
             if not columns or "frame" not in fields:
                 continue
             out: dict[int, tuple[float, ...]] = {}
@@ -107,7 +109,9 @@ def read_visibility(folder: Path) -> dict[int, tuple[float, ...]] | None:
                     frame = int(row["frame"])
                 except (TypeError, ValueError):
                     continue
-                known = tuple(f for f in (_flag(row.get(c) or "") for c in columns) if not math.isnan(f))
+                known = tuple(
+                    f for f in (_flag(row.get(c) or "") for c in columns) if not math.isnan(f)
+                )
                 if known:
                     out[frame] = known
             if out:
@@ -148,7 +152,9 @@ def load_truth(values: dict[str, Any]) -> tuple[GroundTruth | None, dict[int, bo
     return truth, read_visibility(folder)
 
 
-def job_frames(folder: Path, values: dict[str, Any], tracks_file: str = "tracks.csv") -> JobFrames | None:
+def job_frames(
+    folder: Path, values: dict[str, Any], tracks_file: str = "tracks.csv"
+) -> JobFrames | None:
     """The per-frame data of the job in ``folder`` (None if it has no readable tracks.csv)."""
     from cuetrack.io.tracks import read_tracks
 
@@ -172,7 +178,11 @@ def job_frames(folder: Path, values: dict[str, Any], tracks_file: str = "tracks.
             if row is not None:
                 aligned[i] = row[:3]
     if visible is not None:
-        present = np.all(np.isfinite(aligned), axis=1) if aligned is not None else np.ones(len(frames), bool)
+        present = (
+            np.all(np.isfinite(aligned), axis=1)
+            if aligned is not None
+            else np.ones(len(frames), bool)
+        )
         hidden, partly = hidden_masks(frames, visible, present)
     return JobFrames(frames, cols["t"], xyz, aligned, hidden, partly)
 

@@ -165,7 +165,9 @@ def _plots(
     from cuetrack.viz.plots import plot_bars, plot_errors, plot_trajectories
 
     written: list[Path] = []
-    for sequence in progress_bar(sequences, enabled=progress, desc="report plots", unit="sequence", leave=False):
+    for sequence in progress_bar(
+        sequences, enabled=progress, desc="report plots", unit="sequence", leave=False
+    ):
         # one replicate per variant: the first (lowest seed) that has a track
         shown: dict[str, JobFrames] = {}
         for variant in variants:
@@ -227,7 +229,12 @@ def _plots(
         panels.append((label, series))
     if panels:
         written.append(
-            plot_bars(plots_dir / BARS_FILE, sequences, panels, title="per sequence (mean ± sd over seeds)")
+            plot_bars(
+                plots_dir / BARS_FILE,
+                sequences,
+                panels,
+                title="per sequence (mean ± sd over seeds)",
+            )
         )
     return written
 
@@ -285,7 +292,11 @@ def write_report(
             f"Job wall time: total {sum(wall):.0f} s, longest {max(wall):.0f} s "
             f"(fps = tracking step only, decoding excluded)."
         )
-    lines += ["", "Cells: mean ± sample standard deviation over seeds; (k/n): only k of n defined.", ""]
+    lines += [
+        "",
+        "Cells: mean ± sample standard deviation over seeds; (k/n): only k of n defined.",
+        "",
+    ]
 
     if done:
         lines += ["## Results", ""]
@@ -324,7 +335,9 @@ def write_report(
                         m = t_tables[f"{part}_mean_cm"].get((s, v))
                         sd = t_tables[f"{part}_std_cm"].get((s, v))
                         row.append(
-                            f"{m.mean:.1f} ({sd.mean:.1f})" if m and sd and np.isfinite(m.mean) else "n/a"
+                            f"{m.mean:.1f} ({sd.mean:.1f})"
+                            if m and sd and np.isfinite(m.mean)
+                            else "n/a"
                         )
                 t_rows.append(row)
             lines += [markdown_table(t_header, t_rows), ""]
@@ -342,6 +355,7 @@ def write_report(
             ]
             b_rows = []
             for (s, a, b), dicts in pairs.items():
+
                 def mean_of(key: str, dicts: list[dict[str, float]] = dicts) -> float:
                     return Stat([d[key] for d in dicts]).mean
 
@@ -358,7 +372,16 @@ def write_report(
                 )
             lines += [
                 markdown_table(
-                    ["sequence", "trackers", "XZ mean", "XZ std", "Y mean", "Y std", "frames (both)"], b_rows
+                    [
+                        "sequence",
+                        "trackers",
+                        "XZ mean",
+                        "XZ std",
+                        "Y mean",
+                        "Y std",
+                        "frames (both)",
+                    ],
+                    b_rows,
                 ),
                 "",
             ]

@@ -23,7 +23,16 @@ from cuetrack.io._csv import atomic_write_text
 
 RESULTS_FILE = "results.csv"
 #: Override keys that choose the sequence or a replicate, never a variant.
-NOT_VARIANT = ("sequence", "scenario", "seed", "scene_seed", "experiment", "progress", "video", "report")
+NOT_VARIANT = (
+    "sequence",
+    "scenario",
+    "seed",
+    "scene_seed",
+    "experiment",
+    "progress",
+    "video",
+    "report",
+)
 #: Override keys that a replicate may differ in.
 REPLICATE_KEYS = ("seed", "scene_seed")
 #: First columns of results.csv.

@@ -47,9 +47,7 @@ def check_metrics(registry: Registry, names: Sequence[str], metric_params: Any =
             raise ConfigError(f"metrics: {exc}") from None
     for name, params in _params_of(metric_params).items():
         if name not in names:
-            raise ConfigError(
-                f"metric_params.{name}: '{name}' is not in metrics={names}"
-            )
+            raise ConfigError(f"metric_params.{name}: '{name}' is not in metrics={names}")
         to_params(registry.get("metric", name).schema, params, f"metric_params.{name}")
 
 

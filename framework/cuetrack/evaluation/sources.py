@@ -68,7 +68,11 @@ def scene_overrides(scene: Any) -> dict[str, Any]:
     """The ``scene`` node as simulator overrides: unset (None) and empty entries dropped."""
     if scene is None:
         return {}
-    data = OmegaConf.to_container(scene, resolve=True) if isinstance(scene, DictConfig) else dict(scene)
+    data = (
+        OmegaConf.to_container(scene, resolve=True)
+        if isinstance(scene, DictConfig)
+        else dict(scene)
+    )
     return {k: v for k, v in data.items() if v is not None and v != {}}
 
 
@@ -80,11 +84,19 @@ def sequence_spec(cfg: Any) -> SequenceSpec:
         if value is None:
             node = cfg.get("scenario")
             if node is None:
-                raise ConfigError("no sequence: set sequence=PATH, sequence=sim:NAME or scenario=NAME")
+                raise ConfigError(
+                    "no sequence: set sequence=PATH, sequence=sim:NAME or scenario=NAME"
+                )
             scenario = (
-                dict(OmegaConf.to_container(node, resolve=True)) if isinstance(node, DictConfig) else node
+                dict(OmegaConf.to_container(node, resolve=True))
+                if isinstance(node, DictConfig)
+                else node
             )
-            label = str(scenario.get("name", "scenario")) if isinstance(scenario, dict) else str(scenario)
+            label = (
+                str(scenario.get("name", "scenario"))
+                if isinstance(scenario, dict)
+                else str(scenario)
+            )
         else:
             scenario = str(value)[len(SIM_PREFIX) :]
             if not scenario:
@@ -106,7 +118,9 @@ def simulator_config(spec: SequenceSpec) -> Any:
     """Validate a simulated scene's settings without rendering (ConfigError if bad)."""
     from cuetrack.sim.config import compose_config
 
-    return compose_config(spec.scenario, seed=spec.scene_seed, n_frames=spec.n_frames, **spec.overrides)
+    return compose_config(
+        spec.scenario, seed=spec.scene_seed, n_frames=spec.n_frames, **spec.overrides
+    )
 
 
 def sequence_folder(spec: SequenceSpec) -> Path:
@@ -117,7 +131,9 @@ def sequence_folder(spec: SequenceSpec) -> Path:
     from cuetrack.sim import ensure_sequence
 
     return Path(
-        ensure_sequence(spec.scenario, seed=spec.scene_seed, n_frames=spec.n_frames, **spec.overrides)
+        ensure_sequence(
+            spec.scenario, seed=spec.scene_seed, n_frames=spec.n_frames, **spec.overrides
+        )
     )
 
 

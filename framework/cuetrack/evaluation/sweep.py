@@ -222,7 +222,9 @@ def render_scenes(specs: Sequence[Any], progress: bool = True, workers: int | No
     if not todo:
         return
     workers = max(1, min(len(todo), workers or os.cpu_count() or 1))
-    bar = progress_bar(total=len(todo), enabled=progress, desc="rendering simulated scenes", unit="scene")
+    bar = progress_bar(
+        total=len(todo), enabled=progress, desc="rendering simulated scenes", unit="scene"
+    )
     try:
         if workers == 1:
             for spec in todo:

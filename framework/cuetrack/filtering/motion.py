@@ -95,7 +95,9 @@ class ConstantVelocityMotion:
         self.max_radius = float(max_radius)
         self.noise_per = noise_per
         if not (0.0 <= jump_fraction <= 1.0 and jump_scale >= 1.0):
-            raise ValueError(f"need 0 <= jump_fraction <= 1 and jump_scale >= 1, got {jump_fraction}, {jump_scale}")
+            raise ValueError(
+                f"need 0 <= jump_fraction <= 1 and jump_scale >= 1, got {jump_fraction}, {jump_scale}"
+            )
         self.jump_fraction = float(jump_fraction)
         self.jump_scale = float(jump_scale)
         # Per-column standard deviation for one unit of noise time (a second or a frame).

@@ -175,13 +175,19 @@ class ParticleFilterTracker:
         if not cues:
             raise ConfigError("tracker.cues is empty: a particle filter needs at least one cue")
         if not 0.0 <= given.resample_below <= 1.0:
-            raise ConfigError(f"tracker.resample_below must be in [0, 1], got {given.resample_below}")
+            raise ConfigError(
+                f"tracker.resample_below must be in [0, 1], got {given.resample_below}"
+            )
         if not (isinstance(given.refine_layers, int) and given.refine_layers >= 1):
-            raise ConfigError(f"tracker.refine_layers must be an integer >= 1, got {given.refine_layers!r}")
+            raise ConfigError(
+                f"tracker.refine_layers must be an integer >= 1, got {given.refine_layers!r}"
+            )
         if not given.refine_jitter_m >= 0:
             raise ConfigError(f"tracker.refine_jitter_m must be >= 0, got {given.refine_jitter_m}")
         if not 0.0 <= given.refine_velocity_gain <= 1.0:
-            raise ConfigError(f"tracker.refine_velocity_gain must be in [0, 1], got {given.refine_velocity_gain}")
+            raise ConfigError(
+                f"tracker.refine_velocity_gain must be in [0, 1], got {given.refine_velocity_gain}"
+            )
         self.rig = rig
         self.motion = motion
         self.cues = list(cues)
@@ -236,11 +242,19 @@ class ParticleFilterTracker:
         views = project_particles(self.rig, init.states, frame)
         for cue in self.cues + self.refine_cues:
             cue.start(frame, views, init.target)
-        self._begin_track(init.states, init.log_weights - log_sum_exp(init.log_weights), frame.timestamp)
+        self._begin_track(
+            init.states, init.log_weights - log_sum_exp(init.log_weights), frame.timestamp
+        )
         log.info("frame %d: person detected at %s", frame.index, np.round(init.target.position, 3))
         return True
 
-    def _begin_track(self, states: np.ndarray, log_weights: np.ndarray, t: float, reacquired_from: float = -np.inf) -> None:
+    def _begin_track(
+        self,
+        states: np.ndarray,
+        log_weights: np.ndarray,
+        t: float,
+        reacquired_from: float = -np.inf,
+    ) -> None:
         """A new cloud ``(N, 7)`` with normalised log weights ``(N,)``: the evidence level starts over."""
         self.states, self.log_weights = states, log_weights
         self._last_time = t
@@ -266,15 +280,25 @@ class ParticleFilterTracker:
             views = project_particles(self.rig, init.states, frame)
             log_w = init.log_weights - log_sum_exp(init.log_weights)
             evidence = log_sum_exp(log_w + self._log_likelihood(views, frame))
-            log.debug("frame %d: candidate at %s: evidence %.1f", frame.index, np.round(init.target.position, 3), evidence)
+            log.debug(
+                "frame %d: candidate at %s: evidence %.1f",
+                frame.index,
+                np.round(init.target.position, 3),
+                evidence,
+            )
             if evidence > best_evidence:
                 best, best_evidence = (init, log_w), evidence
         if best is None or not best_evidence >= self._lost_level - self.reacquire_drop:
             return False
         init, log_w = best
         self._begin_track(init.states, log_w, frame.timestamp, reacquired_from=self._lost_level)
-        log.info("frame %d: person re-acquired by appearance at %s (evidence %.1f, lost level %.1f)",
-                 frame.index, np.round(init.target.position, 3), best_evidence, self._lost_level)
+        log.info(
+            "frame %d: person re-acquired by appearance at %s (evidence %.1f, lost level %.1f)",
+            frame.index,
+            np.round(init.target.position, 3),
+            best_evidence,
+            self._lost_level,
+        )
         return True
 
     def _track(self, frame: Frame) -> Estimate:
@@ -449,8 +473,11 @@ class ParticleFilterTracker:
         init_log_w = init.log_weights - log_sum_exp(init.log_weights)
         if not log_sum_exp(init_log_w + log_lik) > log_evidence + self.verify_margin:
             return None
-        log.info("frame %d: a detection scores better than the track; moved to %s", frame.index,
-                 np.round(init.target.position, 3))
+        log.info(
+            "frame %d: a detection scores better than the track; moved to %s",
+            frame.index,
+            np.round(init.target.position, 3),
+        )
         self.states = init.states
         self.log_weights = init_log_w
         return views, log_lik
@@ -487,7 +514,9 @@ class ParticleFilterTracker:
         if not bad:
             delta = log_evidence - level
             self._evidence_level = level + self.evidence_rate * delta
-            self._evidence_var = (1 - self.evidence_rate) * (var + self.evidence_rate * delta * delta)
+            self._evidence_var = (1 - self.evidence_rate) * (
+                var + self.evidence_rate * delta * delta
+            )
         return bad
 
     def _is_lost(self, t: float, out_of_view: bool = False) -> bool:
@@ -503,7 +532,9 @@ class ParticleFilterTracker:
         return t - self._bad_since >= self.loss_time_s
 
 
-def build_particle_filter(params: ParticleFilterParams, context: BuildContext) -> ParticleFilterTracker:
+def build_particle_filter(
+    params: ParticleFilterParams, context: BuildContext
+) -> ParticleFilterTracker:
     """Factory of the ``particle_filter`` tracker: builds each named component from the registry."""
     if context.rig is None:
         raise ConfigError("the particle_filter tracker needs a camera rig (a sequence or source)")
@@ -516,7 +547,15 @@ def build_particle_filter(params: ParticleFilterParams, context: BuildContext) -
     for name in [*params.cues, *params.refine_cues]:
         registry.get("cue", name)  # unknown names fail here, before any component is built
     cues, refine_cues = (
-        [context.build("cue", name, _component_params(params.cue_params, name), f"tracker.cue_params.{name}") for name in names]
+        [
+            context.build(
+                "cue",
+                name,
+                _component_params(params.cue_params, name),
+                f"tracker.cue_params.{name}",
+            )
+            for name in names
+        ]
         for names in (params.cues, params.refine_cues)
     )
     motion = context.build(
@@ -544,4 +583,9 @@ def build_particle_filter(params: ParticleFilterParams, context: BuildContext) -
     )
 
 
-__all__ = ["ParticleFilterParams", "ParticleFilterSettings", "ParticleFilterTracker", "build_particle_filter"]
+__all__ = [
+    "ParticleFilterParams",
+    "ParticleFilterSettings",
+    "ParticleFilterTracker",
+    "build_particle_filter",
+]

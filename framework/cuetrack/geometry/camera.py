@@ -140,7 +140,9 @@ class Camera:
         icdist2 = 1.0 / (1 + k[5] * r2 + k[6] * r4 + k[7] * r6)
         xd = x * cdist * icdist2 + k[2] * a1 + k[3] * a2 + k[8] * r2 + k[9] * r4
         yd = y * cdist * icdist2 + k[2] * a3 + k[3] * a1 + k[10] * r2 + k[11] * r4
-        return np.stack([xd * self.K[0, 0] + self.K[0, 2], yd * self.K[1, 1] + self.K[1, 2]], axis=1)
+        return np.stack(
+            [xd * self.K[0, 0] + self.K[0, 2], yd * self.K[1, 1] + self.K[1, 2]], axis=1
+        )
 
     def inside(self, uv: np.ndarray, margin: float = 0.0) -> np.ndarray:
         """``(N,) bool``: pixel coordinates ``(N, 2)`` lie inside the image (NaN is outside).
@@ -210,12 +212,15 @@ class Camera:
             # Explicit 2x2 inverse: a singular Jacobian gives a non-finite step, not an exception.
             with np.errstate(all="ignore"):
                 det = J[:, 0, 0] * J[:, 1, 1] - J[:, 0, 1] * J[:, 1, 0]
-                step = np.column_stack(
-                    [
-                        J[:, 1, 1] * r[:, 0] - J[:, 0, 1] * r[:, 1],
-                        J[:, 0, 0] * r[:, 1] - J[:, 1, 0] * r[:, 0],
-                    ]
-                ) / det[:, None]
+                step = (
+                    np.column_stack(
+                        [
+                            J[:, 1, 1] * r[:, 0] - J[:, 0, 1] * r[:, 1],
+                            J[:, 0, 0] * r[:, 1] - J[:, 1, 0] * r[:, 0],
+                        ]
+                    )
+                    / det[:, None]
+                )
             xy[idx[~converged]] += step
         xy[todo] = np.nan
         if np.isfinite(self.max_radius):

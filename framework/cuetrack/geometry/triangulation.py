@@ -21,9 +21,7 @@ MIN_ANGLE = 1e-4
 def _check_pixels(rig: Rig, pixels: np.ndarray) -> np.ndarray:
     pixels = np.asarray(pixels, dtype=np.float64)
     if pixels.ndim != 3 or pixels.shape[0] != rig.n_cameras or pixels.shape[2] != 2:
-        raise ValueError(
-            f"pixels must have shape (C={rig.n_cameras}, N, 2), got {pixels.shape}"
-        )
+        raise ValueError(f"pixels must have shape (C={rig.n_cameras}, N, 2), got {pixels.shape}")
     return pixels
 
 
@@ -118,7 +116,9 @@ def triangulate_rays(rig: Rig, pixels: np.ndarray, min_angle: float = MIN_ANGLE)
     ok = _spread_ok(directions, valid, min_angle)
 
     d = np.where(valid[:, :, None], directions, 0.0)
-    projector = np.where(valid[:, :, None, None], np.eye(3), 0.0) - d[..., :, None] * d[..., None, :]
+    projector = (
+        np.where(valid[:, :, None, None], np.eye(3), 0.0) - d[..., :, None] * d[..., None, :]
+    )
     centres = _centres(rig)  # (C, 3)
     A = projector.sum(axis=0)  # (N, 3, 3)
     b = np.einsum("cnij,cj->ni", projector, centres)  # (N, 3)

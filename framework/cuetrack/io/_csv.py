@@ -89,7 +89,9 @@ def parse_int(cell: str, path: Path, line: int, column: str) -> int:
         if math.isfinite(number) and number == int(number):
             value = int(number)
     if value is None:
-        raise DataError(f"line {line}: column '{column}' must be an integer, got {cell!r}", path=path)
+        raise DataError(
+            f"line {line}: column '{column}' must be an integer, got {cell!r}", path=path
+        )
     if abs(value) > _INT64_MAX:
         raise DataError(f"line {line}: column '{column}' is out of range, got {cell!r}", path=path)
     return value

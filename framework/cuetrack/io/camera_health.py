@@ -159,7 +159,11 @@ class CameraHealth:
         if image is None or not self.config.frozen:
             return
         state = self._cameras[camera]
-        if state.previous is None or state.previous.shape != image.shape or state.previous.dtype != image.dtype:
+        if (
+            state.previous is None
+            or state.previous.shape != image.shape
+            or state.previous.dtype != image.dtype
+        ):
             state.previous = image.copy()
         elif state.previous is not image:
             np.copyto(state.previous, image)

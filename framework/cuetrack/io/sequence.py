@@ -288,7 +288,9 @@ def _check_first_image(stream: _ImageFolder | _Video, camera: Camera, folder: Pa
             f"image is {width}x{height} but {CALIBRATION_FILE} says {camera.width}x{camera.height}",
             path=where,
         )
-    grey = np.array_equal(image[..., 0], image[..., 1]) and np.array_equal(image[..., 1], image[..., 2])
+    grey = np.array_equal(image[..., 0], image[..., 1]) and np.array_equal(
+        image[..., 1], image[..., 2]
+    )
     return str(where) if grey else None
 
 

@@ -67,7 +67,9 @@ class TracksWriter:
 
     def open(self) -> TracksWriter:
         try:
-            self._handle = self.path.open("x" if self.exclusive else "w", newline="", encoding="utf-8")
+            self._handle = self.path.open(
+                "x" if self.exclusive else "w", newline="", encoding="utf-8"
+            )
         except FileExistsError:
             raise DataError("exists; not overwritten", path=self.path) from None
         except OSError as exc:

@@ -70,7 +70,9 @@ def load_scenario(scenario: str | os.PathLike[str] | ScenarioConfig | dict | Dic
                 raise ConfigError(f"scenario file '{path}' does not exist")
             where = str(path)
         else:
-            resource = importlib.resources.files("cuetrack.conf").joinpath("scenario", f"{text}.yaml")
+            resource = importlib.resources.files("cuetrack.conf").joinpath(
+                "scenario", f"{text}.yaml"
+            )
             if not resource.is_file():
                 raise ConfigError(
                     f"unknown scenario '{text}'; known: {', '.join(list_scenarios())}"
@@ -190,7 +192,11 @@ def validate(cfg: SimulateConfig) -> None:
         _check(cfg.n_frames >= 1, "n_frames", f"must be at least 1 (or null), got {cfg.n_frames}")
     cam = cfg.camera
     if cam.focal is not None:
-        _check(_finite(cam.focal) and cam.focal > 0, "camera.focal", f"must be positive, got {cam.focal}")
+        _check(
+            _finite(cam.focal) and cam.focal > 0,
+            "camera.focal",
+            f"must be positive, got {cam.focal}",
+        )
     if cam.right_focal is not None:
         _check(cam.right_focal > 0, "camera.right_focal", "must be positive")
     _check(_finite(cam.baseline) and cam.baseline != 0, "camera.baseline", "must be non-zero")
@@ -222,7 +228,9 @@ def validate(cfg: SimulateConfig) -> None:
         parse_colour(person.shirt.colour, f"{where}.shirt.colour")
         parse_colour(person.shirt.colour2, f"{where}.shirt.colour2")
         _check(
-            person.shirt.pattern in SHIRT_PATTERNS, f"{where}.shirt.pattern", f"one of {SHIRT_PATTERNS}"
+            person.shirt.pattern in SHIRT_PATTERNS,
+            f"{where}.shirt.pattern",
+            f"one of {SHIRT_PATTERNS}",
         )
         _check(person.shirt.period > 0, f"{where}.shirt.period", "must be positive")
     for i, obj in enumerate(sc.objects):
@@ -242,14 +250,24 @@ def validate(cfg: SimulateConfig) -> None:
     for i, key in enumerate(sc.lighting.keys):
         where = f"scenario.lighting.keys[{i}]"
         _check(key.gain >= 0, f"{where}.gain", "must be >= 0")
-        _check(len(key.cast) == 3 and all(c >= 0 for c in key.cast), f"{where}.cast", "needs 3 values >= 0")
+        _check(
+            len(key.cast) == 3 and all(c >= 0 for c in key.cast),
+            f"{where}.cast",
+            "needs 3 values >= 0",
+        )
     times = [k.t for k in sc.lighting.keys]
-    _check(all(b > a for a, b in zip(times, times[1:])), "scenario.lighting.keys", "times must increase")
+    _check(
+        all(b > a for a, b in zip(times, times[1:])),
+        "scenario.lighting.keys",
+        "times must increase",
+    )
     _check(sc.lighting.flicker >= 0, "scenario.lighting.flicker", "must be >= 0")
     _check(len(sc.lighting.direction) == 3, "scenario.lighting.direction", "needs 3 values")
     for i, fault in enumerate(sc.faults):
         where = f"scenario.faults[{i}]"
-        _check(fault.kind in FAULT_KINDS, f"{where}.kind", f"one of {FAULT_KINDS}, got '{fault.kind}'")
+        _check(
+            fault.kind in FAULT_KINDS, f"{where}.kind", f"one of {FAULT_KINDS}, got '{fault.kind}'"
+        )
         _check(fault.camera in (0, 1), f"{where}.camera", "must be 0 (left) or 1 (right)")
         _check(fault.t1 > fault.t0, f"{where}", "t1 must be after t0")
 

@@ -40,8 +40,11 @@ class Plain:
     scale: float = 20.0  # noise cells per metre
 
     def albedo(self, prim, local, metric, footprint):
-        n = self.noise.fbm(metric[:, 0] * self.scale + metric[:, 2] * 0.7 * self.scale,
-                           metric[:, 1] * self.scale, 2)
+        n = self.noise.fbm(
+            metric[:, 0] * self.scale + metric[:, 2] * 0.7 * self.scale,
+            metric[:, 1] * self.scale,
+            2,
+        )
         shade = 1.0 + self.variation * (2 * n - 1)
         return _c(self.colour)[None, :] * shade[:, None], None, None
 
@@ -72,8 +75,9 @@ class Checked:
     noise: ValueNoise
 
     def albedo(self, prim, local, metric, footprint):
-        colour = textures.checks(metric[:, 0], metric[:, 1], metric[:, 2], self.period,
-                                 self.colour, self.colour2)
+        colour = textures.checks(
+            metric[:, 0], metric[:, 1], metric[:, 2], self.period, self.colour, self.colour2
+        )
         weave = 0.92 + 0.16 * self.noise.fbm(metric[:, 0] * 60, metric[:, 1] * 60, 2)
         return colour * weave[:, None], None, None
 
@@ -88,8 +92,9 @@ class Mottled:
     scale: float = 8.0
 
     def albedo(self, prim, local, metric, footprint):
-        w = self.noise.fbm(metric[:, 0] * self.scale + metric[:, 2] * self.scale,
-                           metric[:, 1] * self.scale, 2)
+        w = self.noise.fbm(
+            metric[:, 0] * self.scale + metric[:, 2] * self.scale, metric[:, 1] * self.scale, 2
+        )
         return textures.mix(self.colour, self.colour2, np.clip(1.6 * (w - 0.2), 0, 1)), None, None
 
 
@@ -102,8 +107,13 @@ class Wooden:
     noise: ValueNoise
 
     def albedo(self, prim, local, metric, footprint):
-        return textures.wood(self.noise, metric[:, 0] + metric[:, 2], metric[:, 1],
-                             self.colour, self.colour2), None, None
+        return (
+            textures.wood(
+                self.noise, metric[:, 0] + metric[:, 2], metric[:, 1], self.colour, self.colour2
+            ),
+            None,
+            None,
+        )
 
 
 @dataclass

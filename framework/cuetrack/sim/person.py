@@ -70,13 +70,22 @@ def make_look(person: PersonConfig, index: int, noise: ValueNoise, where: str) -
     # The face photo is recoloured towards this person's skin (identity for the default skin).
     tint = skin_c / np.array(parse_colour(PHOTO_SKIN, "photo skin"))
     look = PersonLook(
-        head=mat.Head(mat.Hair(hair_c, noise), person_label(index, Part.FACE),
-                      person_label(index, Part.HAIR), show_face=person.face,
-                      tint=None if np.allclose(tint, 1.0, atol=0.02) else tint),
+        head=mat.Head(
+            mat.Hair(hair_c, noise),
+            person_label(index, Part.FACE),
+            person_label(index, Part.HAIR),
+            show_face=person.face,
+            tint=None if np.allclose(tint, 1.0, atol=0.02) else tint,
+        ),
         skin=skin,
         shirt=shirt,
-        sleeve=mat.Split(shirt, skin, -1.0 + 2.0 * SLEEVE, person_label(index, Part.SHIRT),
-                         person_label(index, Part.SKIN)),
+        sleeve=mat.Split(
+            shirt,
+            skin,
+            -1.0 + 2.0 * SLEEVE,
+            person_label(index, Part.SHIRT),
+            person_label(index, Part.SKIN),
+        ),
         trousers=mat.Mottled(trousers_c, trousers_c * 0.75, noise, scale=12),
         shoes=mat.Plain(np.array([0.08, 0.08, 0.09]), noise, variation=0.1),
         index=index,
@@ -128,19 +137,34 @@ def build_person(
     h_right, h_facing = body_axes(yaw + head_yaw)
     h_up = UP * np.cos(head_pitch) + h_facing * np.sin(head_pitch)
     prims.append(
-        Primitive("ellipsoid", head, frame_axes(h_right, h_up),
-                  r * np.array(HEAD_SHAPE), look.head, look.label(Part.HAIR))
+        Primitive(
+            "ellipsoid",
+            head,
+            frame_axes(h_right, h_up),
+            r * np.array(HEAD_SHAPE),
+            look.head,
+            look.label(Part.HAIR),
+        )
     )
     # Neck, slightly behind the face.
     neck_top = head + down * NECK_TOP - facing * 0.02
     neck_bottom = head + down * NECK_BOTTOM - facing * 0.01
-    prims.append(segment_capsule(neck_bottom, neck_top, NECK_RADIUS, look.skin,
-                                 look.label(Part.SKIN), right))
+    prims.append(
+        segment_capsule(neck_bottom, neck_top, NECK_RADIUS, look.skin, look.label(Part.SKIN), right)
+    )
     # Torso: a flattened capsule (shoulders are its rounded top).
-    prims.append(segment_capsule(
-        head + down * TORSO_BOTTOM, head + down * TORSO_TOP, TORSO_WIDTH, look.shirt,
-        look.label(Part.SHIRT), right, depth_radius=TORSO_DEPTH, cap_radius=TORSO_CAP,
-    ))
+    prims.append(
+        segment_capsule(
+            head + down * TORSO_BOTTOM,
+            head + down * TORSO_TOP,
+            TORSO_WIDTH,
+            look.shirt,
+            look.label(Part.SHIRT),
+            right,
+            depth_radius=TORSO_DEPTH,
+            cap_radius=TORSO_CAP,
+        )
+    )
     # Arms: upper arm (short sleeve, then skin), forearm bent a little forward, hand.
     for side in (-1.0, 1.0):
         shoulder = head + down * SHOULDER_DROP + right * side * SHOULDER_HALF
@@ -152,13 +176,22 @@ def build_person(
         fore_dir = _swing(down, facing, angle + np.deg2rad(20)) + out * 0.5
         fore_dir /= np.linalg.norm(fore_dir)
         wrist = elbow + fore_dir * FOREARM
-        prims.append(segment_capsule(shoulder, elbow, ARM_RADIUS, look.sleeve,
-                                     look.label(Part.SHIRT), right))
-        prims.append(segment_capsule(elbow, wrist, FOREARM_RADIUS, look.skin,
-                                     look.label(Part.SKIN), right))
-        prims.append(Primitive("ellipsoid", wrist + fore_dir * 0.05, frame_axes(right, UP),
-                               np.array([HAND_RADIUS * 0.6, HAND_RADIUS * 1.3, HAND_RADIUS]),
-                               look.skin, look.label(Part.SKIN)))
+        prims.append(
+            segment_capsule(shoulder, elbow, ARM_RADIUS, look.sleeve, look.label(Part.SHIRT), right)
+        )
+        prims.append(
+            segment_capsule(elbow, wrist, FOREARM_RADIUS, look.skin, look.label(Part.SKIN), right)
+        )
+        prims.append(
+            Primitive(
+                "ellipsoid",
+                wrist + fore_dir * 0.05,
+                frame_axes(right, UP),
+                np.array([HAND_RADIUS * 0.6, HAND_RADIUS * 1.3, HAND_RADIUS]),
+                look.skin,
+                look.label(Part.SKIN),
+            )
+        )
     # Legs: hips to ankles; knees bend forward when the hips are lower than the legs are long.
     hip_height = float(pose[1]) - HIP_DROP
     leg = THIGH + SHIN
@@ -175,12 +208,25 @@ def build_person(
             forward = _swing(facing, UP, angle)  # perpendicular to the leg, pointing forward
             bend = np.sqrt(max(0.0, (leg / 2) ** 2 - (reach / 2) ** 2))
             knee = hip + direction * reach / 2 + forward * bend
-        prims.append(segment_capsule(hip, knee, THIGH_RADIUS, look.trousers,
-                                     look.label(Part.TROUSERS), right))
-        prims.append(segment_capsule(knee, ankle, SHIN_RADIUS, look.trousers,
-                                     look.label(Part.TROUSERS), right))
+        prims.append(
+            segment_capsule(
+                hip, knee, THIGH_RADIUS, look.trousers, look.label(Part.TROUSERS), right
+            )
+        )
+        prims.append(
+            segment_capsule(
+                knee, ankle, SHIN_RADIUS, look.trousers, look.label(Part.TROUSERS), right
+            )
+        )
         foot_centre = ankle + facing * 0.06 + down * (ANKLE_HEIGHT * 0.4)
-        prims.append(Primitive("ellipsoid", foot_centre, frame_axes(right, UP),
-                               np.array([0.05, 0.04, 0.125]), look.shoes,
-                               look.label(Part.SHOES)))
+        prims.append(
+            Primitive(
+                "ellipsoid",
+                foot_centre,
+                frame_axes(right, UP),
+                np.array([0.05, 0.04, 0.125]),
+                look.shoes,
+                look.label(Part.SHOES),
+            )
+        )
     return prims

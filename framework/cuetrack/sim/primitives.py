@@ -65,8 +65,13 @@ class Primitive:
 
     def corners(self) -> np.ndarray:
         """``(8, 3)`` scene-frame corners of the oriented box that encloses the primitive."""
-        signs = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)], float)
-        return np.asarray(self.centre, dtype=np.float64) + (signs * self.extent()) @ np.asarray(self.axes).T
+        signs = np.array(
+            [[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)], float
+        )
+        return (
+            np.asarray(self.centre, dtype=np.float64)
+            + (signs * self.extent()) @ np.asarray(self.axes).T
+        )
 
     def to_local(self, origin: np.ndarray, dirs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Ray origin (3,) and directions (K, 3) in unit-shape coordinates (float32)."""
@@ -98,7 +103,9 @@ def apply_matrix(rows: np.ndarray, m: np.ndarray) -> np.ndarray:
     return out.reshape(-1, 3)
 
 
-def intersect(prim: Primitive, origin: np.ndarray, dirs: np.ndarray) -> tuple[np.ndarray, LocalRays]:
+def intersect(
+    prim: Primitive, origin: np.ndarray, dirs: np.ndarray
+) -> tuple[np.ndarray, LocalRays]:
     """Ray parameter of the first hit, ``(K,) float32`` (``inf`` where the ray misses).
 
     Parameters
@@ -264,8 +271,14 @@ def frame_axes(right: np.ndarray, up: np.ndarray) -> np.ndarray:
 
 
 def segment_capsule(
-    p0: np.ndarray, p1: np.ndarray, radius: float, material: Any, label: int,
-    right: np.ndarray, depth_radius: float | None = None, cap_radius: float | None = None,
+    p0: np.ndarray,
+    p1: np.ndarray,
+    radius: float,
+    material: Any,
+    label: int,
+    right: np.ndarray,
+    depth_radius: float | None = None,
+    cap_radius: float | None = None,
 ) -> Primitive:
     """A capsule from ``p0`` to ``p1`` (scene frame) of ``radius`` (metres).
 
@@ -283,6 +296,4 @@ def segment_capsule(
     axes = frame_axes(right, up)
     ry = radius if cap_radius is None else cap_radius
     scale = np.array([radius, ry, radius if depth_radius is None else depth_radius])
-    return Primitive(
-        "capsule", (p0 + p1) / 2, axes, scale, material, label, half=0.5 * length / ry
-    )
+    return Primitive("capsule", (p0 + p1) / 2, axes, scale, material, label, half=0.5 * length / ry)

@@ -57,16 +57,22 @@ class RenderedFrame:
 
 
 @lru_cache(maxsize=8)
-def _pixel_rays(K: bytes, D: bytes, width: int, height: int, R: bytes) -> tuple[np.ndarray, np.ndarray]:
+def _pixel_rays(
+    K: bytes, D: bytes, width: int, height: int, R: bytes
+) -> tuple[np.ndarray, np.ndarray]:
     """Undistorted normalised coordinates ``(H*W, 2)`` and unit scene-frame rays ``(H, W, 3)
     float32`` of every pixel of a camera (cached: many scenes share a rig, and the exact
     undistortion of every pixel is the slowest part of building a renderer).
     """
     camera = Camera(np.frombuffer(K).reshape(3, 3), np.frombuffer(D), width, height)
-    cols, rows = np.meshgrid(np.arange(width, dtype=np.float64), np.arange(height, dtype=np.float64))
+    cols, rows = np.meshgrid(
+        np.arange(width, dtype=np.float64), np.arange(height, dtype=np.float64)
+    )
     xy = camera.undistort_pixels(np.column_stack([cols.ravel(), rows.ravel()]))
     if not np.all(np.isfinite(xy)):
-        raise ConfigError("config 'camera.distortion': the lens model has no inverse inside the image")
+        raise ConfigError(
+            "config 'camera.distortion': the lens model has no inverse inside the image"
+        )
     rays = np.column_stack([xy, np.ones(xy.shape[0])])
     rays /= np.linalg.norm(rays, axis=1, keepdims=True)
     # Camera to scene: d_scene = R^T d_cam, i.e. rows @ R.
@@ -83,8 +89,13 @@ class _CameraBuffers:
         cam = pose.camera
         self.pose = pose
         self.width, self.height = cam.width, cam.height
-        xy, self.dirs = _pixel_rays(cam.K.tobytes(), cam.D.tobytes(), cam.width, cam.height,
-                                    np.asarray(pose.R, dtype=np.float64).tobytes())
+        xy, self.dirs = _pixel_rays(
+            cam.K.tobytes(),
+            cam.D.tobytes(),
+            cam.width,
+            cam.height,
+            np.asarray(pose.R, dtype=np.float64).tobytes(),
+        )
         self.xy_min = xy.min(axis=0)
         self.xy_max = xy.max(axis=0)
         self.origin = np.asarray(pose.centre, dtype=np.float64)
@@ -108,12 +119,14 @@ class _CameraBuffers:
         s = np.linspace(0.0, 1.0, _EDGE_SAMPLES)
         xs = lo[0] + s * (hi[0] - lo[0])
         ys = lo[1] + s * (hi[1] - lo[1])
-        edge = np.concatenate([
-            np.column_stack([xs, np.full_like(xs, lo[1])]),
-            np.column_stack([xs, np.full_like(xs, hi[1])]),
-            np.column_stack([np.full_like(ys, lo[0]), ys]),
-            np.column_stack([np.full_like(ys, hi[0]), ys]),
-        ])
+        edge = np.concatenate(
+            [
+                np.column_stack([xs, np.full_like(xs, lo[1])]),
+                np.column_stack([xs, np.full_like(xs, hi[1])]),
+                np.column_stack([np.full_like(ys, lo[0]), ys]),
+                np.column_stack([np.full_like(ys, hi[0]), ys]),
+            ]
+        )
         cam = self.pose.camera
         pts = np.column_stack([edge, np.ones(edge.shape[0])])
         uv, _ = cv2.projectPoints(pts, np.zeros(3), np.zeros(3), cam.K, cam.D)
@@ -134,13 +147,23 @@ def _shade(normal: np.ndarray, light: Lighting, indirect: float = 0.0) -> np.nda
     face away from the lamp, such as the ceiling).
     """
     toward_light = (-light.direction).astype(np.float32)
-    lambert = normal[:, 0] * toward_light[0] + normal[:, 1] * toward_light[1] + normal[:, 2] * toward_light[2]
+    lambert = (
+        normal[:, 0] * toward_light[0]
+        + normal[:, 1] * toward_light[1]
+        + normal[:, 2] * toward_light[2]
+    )
     lambert = np.maximum(lambert, np.float32(indirect))
     return np.float32(light.ambient) + np.float32(light.diffuse) * lambert
 
 
-def draw(buffers: _CameraBuffers, prim: Primitive, light: Lighting,
-         depth: np.ndarray, radiance: np.ndarray, labels: np.ndarray) -> int:
+def draw(
+    buffers: _CameraBuffers,
+    prim: Primitive,
+    light: Lighting,
+    depth: np.ndarray,
+    radiance: np.ndarray,
+    labels: np.ndarray,
+) -> int:
     """Z-buffer ``prim`` into the buffers; returns the pixels whose ray hits it at all."""
     window = buffers.window(prim)
     if window is None:
@@ -155,7 +178,9 @@ def draw(buffers: _CameraBuffers, prim: Primitive, light: Lighting,
     if not np.any(wins):
         return hits
     flat = np.flatnonzero(wins)
-    local, metric, normal = surface(prim, LocalRays(rays.origin, rays.dirs[flat]), t[flat], dirs[flat])
+    local, metric, normal = surface(
+        prim, LocalRays(rays.origin, rays.dirs[flat]), t[flat], dirs[flat]
+    )
     footprint = t[flat] * np.float32(buffers.pixel_angle)
     colour, part_labels, flat = prim.material.albedo(prim, local, metric, footprint)
     shade = _shade(normal, light)
@@ -180,7 +205,10 @@ class Room:
         self.cfg = room
         self.noise = scene.noise
         self.floor_colour = np.array(parse_colour("#8c877d", "floor"))
-        self.wood = (np.array(parse_colour("#9a7350", "wood")), np.array(parse_colour("#5e4229", "wood")))
+        self.wood = (
+            np.array(parse_colour("#9a7350", "wood")),
+            np.array(parse_colour("#5e4229", "wood")),
+        )
         self.walls = {  # (axis, side) -> base colour: far, left, right, behind
             (2, 1): np.array(parse_colour("#a7b8a8", "wall")),
             (0, 0): np.array(parse_colour("#b0b8c8", "wall")),
@@ -189,7 +217,9 @@ class Room:
         }
         self.ceiling = np.array(parse_colour("#dcdcd6", "ceiling"))
 
-    def hit(self, origin: np.ndarray, dirs: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def hit(
+        self, origin: np.ndarray, dirs: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Exit distance ``(K,)``, face axis ``(K,)`` and side ``(K,)`` (0 = low, 1 = high)."""
         o = origin.astype(np.float32)
         with np.errstate(divide="ignore", invalid="ignore"):
@@ -203,7 +233,9 @@ class Room:
         side = (dirs[np.arange(dirs.shape[0]), axis] > 0).astype(np.int64)
         return t, axis, side
 
-    def colour(self, points: np.ndarray, axis: np.ndarray, side: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def colour(
+        self, points: np.ndarray, axis: np.ndarray, side: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Albedo ``(K, 3)``, inward normals ``(K, 3)`` and labels ``(K,)`` of room hit points."""
         k = points.shape[0]
         albedo = np.empty((k, 3), np.float32)
@@ -222,9 +254,15 @@ class Room:
             elif self.cfg.floor == "wood":
                 albedo[floor] = textures.wood(self.noise, x[floor], z[floor], *self.wood)
             else:
-                albedo[floor] = self.floor_colour * (0.9 + 0.2 * self.noise.fbm(x[floor] * 8, z[floor] * 8))[:, None]
+                albedo[floor] = (
+                    self.floor_colour
+                    * (0.9 + 0.2 * self.noise.fbm(x[floor] * 8, z[floor] * 8))[:, None]
+                )
         if np.any(ceiling):
-            albedo[ceiling] = self.ceiling * (0.95 + 0.1 * self.noise.fbm(x[ceiling] * 3, z[ceiling] * 3))[:, None]
+            albedo[ceiling] = (
+                self.ceiling
+                * (0.95 + 0.1 * self.noise.fbm(x[ceiling] * 3, z[ceiling] * 3))[:, None]
+            )
         for (ax, sd), base in self.walls.items():
             m = (axis == ax) & (side == sd)
             if not np.any(m):
@@ -277,7 +315,9 @@ class StereoRenderer:
         albedo, normal, labels = self.room.colour(points, axis, side)
         shape = (buffers.height, buffers.width)
         buffers.depth[:] = t.reshape(shape)
-        buffers.radiance[:] = (albedo * _shade(normal, light, ROOM_INDIRECT)[:, None]).reshape(*shape, 3)
+        buffers.radiance[:] = (albedo * _shade(normal, light, ROOM_INDIRECT)[:, None]).reshape(
+            *shape, 3
+        )
         buffers.labels[:] = labels.reshape(shape)
         for prim in self.scene.static_primitives():
             draw(buffers, prim, light, buffers.depth, buffers.radiance, buffers.labels)
@@ -308,7 +348,9 @@ class StereoRenderer:
             if noise_cfg.blur > 0:
                 image = cv2.GaussianBlur(image, (0, 0), float(noise_cfg.blur))
             if noise_cfg.std > 0:
-                image += rng.standard_normal(image.shape, dtype=np.float32) * np.float32(noise_cfg.std)
+                image += rng.standard_normal(image.shape, dtype=np.float32) * np.float32(
+                    noise_cfg.std
+                )
             images.append(np.clip(image + np.float32(0.5), 0, 255).astype(np.uint8))
             label_images.append(labels)
         return RenderedFrame(images, label_images, head_pixels, head_area)

@@ -97,7 +97,9 @@ class Scene:
             offset = jitter_rng.normal(0.0, sc.jitter, size=2) if sc.jitter > 0 else None
             self.trajectories.append(Trajectory(person.keyframes, sc.interpolation, offset))
         self.looks: list[PersonLook] = [
-            make_look(p, i, self.noise, "scenario.person" if i == 0 else f"scenario.people[{i - 1}]")
+            make_look(
+                p, i, self.noise, "scenario.person" if i == 0 else f"scenario.people[{i - 1}]"
+            )
             for i, p in enumerate(self.people)
         ]
         self.objects = list(sc.objects)
@@ -182,8 +184,10 @@ class Scene:
             with np.errstate(invalid="ignore"):
                 near[c] = (
                     (truth[:, 2] > 0)
-                    & (u > -margin) & (u < cam.width - 1 + margin)
-                    & (v > -margin) & (v < cam.height - 1 + margin)
+                    & (u > -margin)
+                    & (u < cam.width - 1 + margin)
+                    & (v > -margin)
+                    & (v < cam.height - 1 + margin)
                 )
         if not np.any(near):
             raise ConfigError(
@@ -204,7 +208,9 @@ class Scene:
         if light.keys:
             times = np.array([k.t for k in light.keys])
             gain = float(np.interp(t, times, [k.gain for k in light.keys]))
-            cast_rgb = np.array([np.interp(t, times, [k.cast[c] for k in light.keys]) for c in range(3)])
+            cast_rgb = np.array(
+                [np.interp(t, times, [k.cast[c] for k in light.keys]) for c in range(3)]
+            )
         else:
             gain, cast_rgb = 1.0, np.ones(3)
         if rng is not None and light.flicker > 0:

@@ -72,27 +72,40 @@ def render_sequence(
         source = SimulatedSource(config)
     out = Path(out_dir)
     show = config.progress if progress is None else progress
-    bar = progress_bar(total=len(source), enabled=show, desc=f"rendering {source.name}", unit="frame")
+    bar = progress_bar(
+        total=len(source), enabled=show, desc=f"rendering {source.name}", unit="frame"
+    )
     missing: list[Path] = []
     rows = [VISIBILITY_HEADER]
     try:
         # PNG level 1: sensor noise leaves little to compress, level 3 is 2 % smaller, 50 % slower.
-        with SequenceWriter(out, source.rig, source.fps, source.name, source.description or None,
-                            overwrite=overwrite, png_compression=1) as writer:
+        with SequenceWriter(
+            out,
+            source.rig,
+            source.fps,
+            source.name,
+            source.description or None,
+            overwrite=overwrite,
+            png_compression=1,
+        ) as writer:
             for index in range(len(source)):
                 rendered = source.render(index)
                 images = source.images(index, rendered)
                 for camera, image in enumerate(images):
                     if image is None:
                         missing.append(out / ("left", "right")[camera] / f"{index:06d}.png")
-                filled = [img if img is not None else rendered.images[c] * 0
-                          for c, img in enumerate(images)]
+                filled = [
+                    img if img is not None else rendered.images[c] * 0
+                    for c, img in enumerate(images)
+                ]
                 writer.write(index, filled, source.timestamp(index))
                 truth = source.truth_at(index)
                 assert truth is not None
                 writer.write_truth(index, truth[:3], float(truth[3]))
                 fractions = [
-                    rendered.head_pixels[c] / rendered.head_area[c] if rendered.head_area[c] else 0.0
+                    rendered.head_pixels[c] / rendered.head_area[c]
+                    if rendered.head_area[c]
+                    else 0.0
                     for c in range(2)
                 ]
                 rows.append(

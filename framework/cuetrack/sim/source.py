@@ -21,7 +21,9 @@ _FRAME_STREAM = zlib.crc32(b"sim.frame")
 
 def frame_rng(seed: int, frame_index: int) -> np.random.Generator:
     """The generator of frame ``frame_index``'s flicker and noise: independent of render order."""
-    return np.random.default_rng(np.random.SeedSequence(int(seed), spawn_key=(_FRAME_STREAM, int(frame_index))))
+    return np.random.default_rng(
+        np.random.SeedSequence(int(seed), spawn_key=(_FRAME_STREAM, int(frame_index)))
+    )
 
 
 class SimulatedSource:
@@ -67,7 +69,12 @@ class SimulatedSource:
 
     def __init__(
         self,
-        scenario: str | os.PathLike[str] | ScenarioConfig | SimulateConfig | dict | DictConfig = "walk",
+        scenario: str
+        | os.PathLike[str]
+        | ScenarioConfig
+        | SimulateConfig
+        | dict
+        | DictConfig = "walk",
         seed: int = 0,
         n_frames: int | None = None,
         *,
@@ -153,7 +160,9 @@ class SimulatedSource:
                 return fault
         return None
 
-    def images(self, frame_index: int, rendered: RenderedFrame | None = None) -> tuple[np.ndarray | None, ...]:
+    def images(
+        self, frame_index: int, rendered: RenderedFrame | None = None
+    ) -> tuple[np.ndarray | None, ...]:
         """The images a camera delivers at ``frame_index``, faults applied (None: no image)."""
         rendered = self.render(frame_index) if rendered is None else rendered
         t = self.timestamp(frame_index)

@@ -71,7 +71,9 @@ class ValueNoise:
 
     def cell(self, i: np.ndarray, j: np.ndarray) -> np.ndarray:
         """A random value in [0, 1) per integer cell ``(i, j)`` (tile-to-tile variation)."""
-        return self.table[np.asarray(j).astype(np.int32) & _MASK, np.asarray(i).astype(np.int32) & _MASK]
+        return self.table[
+            np.asarray(j).astype(np.int32) & _MASK, np.asarray(i).astype(np.int32) & _MASK
+        ]
 
 
 def mix(a: np.ndarray, b: np.ndarray, w: np.ndarray) -> np.ndarray:
@@ -82,7 +84,9 @@ def mix(a: np.ndarray, b: np.ndarray, w: np.ndarray) -> np.ndarray:
     return a * (1 - w) + b * w
 
 
-def tiles(noise: ValueNoise, u: np.ndarray, v: np.ndarray, base: np.ndarray, size: float = 0.5) -> np.ndarray:
+def tiles(
+    noise: ValueNoise, u: np.ndarray, v: np.ndarray, base: np.ndarray, size: float = 0.5
+) -> np.ndarray:
     """Square floor tiles of ``size`` metres with dark grout and per-tile shade, ``(K, 3)``."""
     su, sv = u / size, v / size
     iu, iv = np.floor(su), np.floor(sv)
@@ -96,8 +100,14 @@ def tiles(noise: ValueNoise, u: np.ndarray, v: np.ndarray, base: np.ndarray, siz
     return colour
 
 
-def wood(noise: ValueNoise, u: np.ndarray, v: np.ndarray, light: np.ndarray, dark: np.ndarray,
-         plank: float = 0.16) -> np.ndarray:
+def wood(
+    noise: ValueNoise,
+    u: np.ndarray,
+    v: np.ndarray,
+    light: np.ndarray,
+    dark: np.ndarray,
+    plank: float = 0.16,
+) -> np.ndarray:
     """Wooden planks ``plank`` metres wide running along ``v``: rings and grain, ``(K, 3)``."""
     row = np.floor(u / plank)
     offset = noise.cell(row, row + 3) * 9.0
@@ -109,14 +119,17 @@ def wood(noise: ValueNoise, u: np.ndarray, v: np.ndarray, light: np.ndarray, dar
     return colour
 
 
-def stripes(u: np.ndarray, period: float, a: np.ndarray, b: np.ndarray, duty: float = 0.5) -> np.ndarray:
+def stripes(
+    u: np.ndarray, period: float, a: np.ndarray, b: np.ndarray, duty: float = 0.5
+) -> np.ndarray:
     """Stripes across ``u`` with ``period`` metres, colours ``a`` then ``b``, ``(K, 3)``."""
     phase = np.mod(u / period, 1.0)
     return np.where((phase < duty)[:, None], np.asarray(a, np.float32), np.asarray(b, np.float32))
 
 
-def checks(u: np.ndarray, v: np.ndarray, w: np.ndarray, period: float, a: np.ndarray,
-           b: np.ndarray) -> np.ndarray:
+def checks(
+    u: np.ndarray, v: np.ndarray, w: np.ndarray, period: float, a: np.ndarray, b: np.ndarray
+) -> np.ndarray:
     """3-D checkerboard (any surface) with squares ``period / 2`` metres, ``(K, 3)``."""
     half = period / 2
     parity = (np.floor(u / half) + np.floor(v / half) + np.floor(w / half)) % 2
@@ -173,8 +186,11 @@ def _face_pyramid() -> tuple[np.ndarray, ...]:
     levels = [photo]
     for k in range(1, MIP_LEVELS):
         scale = MIP_STEP ** (-k)
-        small = cv2.resize(photo, (max(2, round(w * scale)), max(2, round(h * scale))),
-                           interpolation=cv2.INTER_AREA)
+        small = cv2.resize(
+            photo,
+            (max(2, round(w * scale)), max(2, round(h * scale))),
+            interpolation=cv2.INTER_AREA,
+        )
         # Back to full size so that lookups use the same coordinates at every level.
         levels.append(cv2.resize(small, (w, h), interpolation=cv2.INTER_LINEAR))
     return tuple(levels)
@@ -211,7 +227,10 @@ def make_face_asset(astronaut: str | Path, target: str | Path) -> np.ndarray:
     # softened so the fill has no hard edge against the photo.
     h = crop.shape[0]
     hair = np.median(crop[: h // 8].reshape(-1, 3), axis=0)
-    skin = np.median(crop[h // 2 : h // 2 + h // 8, crop.shape[1] // 3 : 2 * crop.shape[1] // 3].reshape(-1, 3), axis=0)
+    skin = np.median(
+        crop[h // 2 : h // 2 + h // 8, crop.shape[1] // 3 : 2 * crop.shape[1] // 3].reshape(-1, 3),
+        axis=0,
+    )
     rows = np.arange(h)[:, None, None]
     colour = np.where(rows < int(0.8 * h), hair * 0.8, skin * 0.7)
     filled = np.where(fill[..., None], colour, crop).astype(np.uint8)

@@ -111,10 +111,15 @@ class HsvBinning:
     def key_table(self) -> np.ndarray:
         """``(n_h * (n_s + 1) * 2 n_v,) int32``: packed channel codes -> bin index."""
         hq, sq, vq = np.meshgrid(
-            np.arange(self.n_h), np.arange(self._n_s_codes), np.arange(self._n_v_codes), indexing="ij"
+            np.arange(self.n_h),
+            np.arange(self._n_s_codes),
+            np.arange(self._n_v_codes),
+            indexing="ij",
         )
         chromatic = (sq < self.n_s) & (vq % 2 == 1)
-        bins = np.where(chromatic, hq * self.n_s + np.minimum(sq, self.n_s - 1), self.n_h * self.n_s + vq // 2)
+        bins = np.where(
+            chromatic, hq * self.n_s + np.minimum(sq, self.n_s - 1), self.n_h * self.n_s + vq // 2
+        )
         return bins.ravel().astype(np.int32)
 
 
@@ -128,7 +133,9 @@ def _key_table_as(binning: HsvBinning, dtype: np.dtype) -> np.ndarray:
     return _tables(binning)[2].astype(dtype)
 
 
-def hsv_to_bins(hsv: np.ndarray, binning: HsvBinning, dtype: type = np.int32, out: np.ndarray | None = None) -> np.ndarray:
+def hsv_to_bins(
+    hsv: np.ndarray, binning: HsvBinning, dtype: type = np.int32, out: np.ndarray | None = None
+) -> np.ndarray:
     """Bin index image of an OpenCV 8-bit HSV image.
 
     Parameters
@@ -231,8 +238,12 @@ class LazyImage:
         self.height, self.width = int(shape[0]), int(shape[1])
         self.pad = int(pad)
         self._compute = compute
-        full = (self.height + 2 * self.pad, self.width + 2 * self.pad) + ((channels,) if channels else ())
-        self.buffer = np.empty(full, dtype=dtype)  # np.empty: pages outside the region stay untouched
+        full = (self.height + 2 * self.pad, self.width + 2 * self.pad) + (
+            (channels,) if channels else ()
+        )
+        self.buffer = np.empty(
+            full, dtype=dtype
+        )  # np.empty: pages outside the region stay untouched
         if self.pad:
             p = self.pad
             self.buffer[:p] = fill
@@ -257,7 +268,12 @@ class LazyImage:
         uy0, uy1, ux0, ux1 = min(y0, oy0), max(y1, oy1), min(x0, ox0), max(x1, ox1)
         # The union minus the old rectangle: full-width strips above and below, and the
         # left and right parts beside the old rectangle.
-        for strip in ((uy0, oy0, ux0, ux1), (oy1, uy1, ux0, ux1), (oy0, oy1, ux0, ox0), (oy0, oy1, ox1, ux1)):
+        for strip in (
+            (uy0, oy0, ux0, ux1),
+            (oy1, uy1, ux0, ux1),
+            (oy0, oy1, ux0, ox0),
+            (oy0, oy1, ox1, ux1),
+        ):
             if strip[0] < strip[1] and strip[2] < strip[3]:
                 self._fill(*strip)
         self.box = (uy0, uy1, ux0, ux1)
@@ -305,7 +321,9 @@ def frame_bins_lazy(frame: Frame, cam: int, binning: HsvBinning) -> LazyImage | 
 
     def make() -> LazyImage:
         def convert(y0: int, y1: int, x0: int, x1: int, out: np.ndarray) -> np.ndarray:
-            return hsv_to_bins(hsv.ensure(y0, y1, x0, x1)[y0:y1, x0:x1], binning, np.uint16, out=out)
+            return hsv_to_bins(
+                hsv.ensure(y0, y1, x0, x1)[y0:y1, x0:x1], binning, np.uint16, out=out
+            )
 
         return LazyImage((hsv.height, hsv.width), 0, np.uint16, convert, pad=1, fill=binning.n_bins)
 
@@ -412,7 +430,9 @@ def sample_bins_from_hsv(hsv: np.ndarray, flat: np.ndarray, binning: HsvBinning)
     return hsv_to_bins(pixels, binning)
 
 
-def sample_histograms(sample_bins: np.ndarray, inside: np.ndarray, n_bins: int) -> tuple[np.ndarray, np.ndarray]:
+def sample_histograms(
+    sample_bins: np.ndarray, inside: np.ndarray, n_bins: int
+) -> tuple[np.ndarray, np.ndarray]:
     """Normalised histograms of per-region samples, all regions in one ``np.bincount``.
 
     Parameters
@@ -433,7 +453,9 @@ def sample_histograms(sample_bins: np.ndarray, inside: np.ndarray, n_bins: int) 
     n = sample_bins.shape[0]
     # Per-region offsets put every region in its own block; uncounted samples go to one extra
     # dump slot past the last block.
-    keys = np.where(inside, sample_bins + (np.arange(n, dtype=np.intp) * n_bins)[:, None], n * n_bins)
+    keys = np.where(
+        inside, sample_bins + (np.arange(n, dtype=np.intp) * n_bins)[:, None], n * n_bins
+    )
     counts = np.bincount(keys.ravel(), minlength=n * n_bins + 1)[: n * n_bins]
     n_inside = inside.sum(axis=1)
     hist = counts.reshape(n, n_bins) / np.maximum(n_inside, 1)[:, None]

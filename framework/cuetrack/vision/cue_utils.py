@@ -47,7 +47,9 @@ def sum_over_cameras(
     values = np.asarray(per_camera_log_lik, dtype=np.float64)
     visible = np.asarray(visible, dtype=bool)
     if values.shape != visible.shape or values.ndim != 2:
-        raise ValueError(f"expected (C, N) arrays of one shape, got {values.shape} and {visible.shape}")
+        raise ValueError(
+            f"expected (C, N) arrays of one shape, got {values.shape} and {visible.shape}"
+        )
     use = visible & np.isfinite(values)
     return np.where(use, values, float(unseen_log_lik)).sum(axis=0)
 
@@ -98,5 +100,7 @@ def sample_pixels(
     cols = np.floor(cu[:, None] + r[:, None] * pattern[None, :, 0] + 0.5)
     rows = np.floor(cv[:, None] + r[:, None] * pattern[None, :, 1] + 0.5)
     inside = (cols >= 0) & (cols < width) & (rows >= 0) & (rows < height)
-    flat = np.clip(rows, 0, height - 1).astype(np.int64) * width + np.clip(cols, 0, width - 1).astype(np.int64)
+    flat = np.clip(rows, 0, height - 1).astype(np.int64) * width + np.clip(
+        cols, 0, width - 1
+    ).astype(np.int64)
     return flat, inside

@@ -138,7 +138,10 @@ def render_face_views(
 
 
 def textured_background(
-    height: int, width: int, rng: np.random.Generator, base_bgr: tuple[int, int, int] = (150, 120, 90)
+    height: int,
+    width: int,
+    rng: np.random.Generator,
+    base_bgr: tuple[int, int, int] = (150, 120, 90),
 ) -> np.ndarray:
     """A smooth random texture of non-skin colour (bluish grey by default).
 

@@ -143,7 +143,9 @@ class _Combinations:
             position=self.position[m].copy(),
             face_point=self.face_point[m].copy(),
             radius=float(self.radius[m]),
-            boxes=[self.per_cam[c][self.combos[m, c]].copy() if used[c] else None for c in range(C)],
+            boxes=[
+                self.per_cam[c][self.combos[m, c]].copy() if used[c] else None for c in range(C)
+            ],
             rel_errors=np.where(used, self.rel[:, m], np.nan),
             face_widths=np.where(used, self.metric_width[:, m], np.nan),
             directions=self.directions[:, m].copy(),
@@ -165,9 +167,7 @@ def _valid_combinations(
         for b in boxes
     ]
     allow_missing = C > 2
-    options = [
-        (([-1] if allow_missing else []) + list(range(b.shape[0]))) for b in per_cam
-    ]
+    options = [(([-1] if allow_missing else []) + list(range(b.shape[0]))) for b in per_cam]
     if any(len(o) == 0 for o in options):
         return None
     combos = np.array(list(itertools.product(*options)), dtype=np.int64).reshape(-1, C)  # (M, C)
@@ -312,7 +312,10 @@ def match_candidates(
     for m in order:
         if len(kept) >= limit:
             break
-        if all(np.linalg.norm(valid.position[m] - valid.position[k]) > config.same_face_distance for k in kept):
+        if all(
+            np.linalg.norm(valid.position[m] - valid.position[k]) > config.same_face_distance
+            for k in kept
+        ):
             kept.append(int(m))
     return [valid.match(m, valid.geometric_cost[m]) for m in kept]
 
@@ -348,13 +351,17 @@ class FaceSearch:
             return self.detector.detect(bgr)
         if skin_mask is None:
             skin_mask = self.skin_model.skin_mask(bgr, threshold=c.skin_threshold)
-        return faces_in_skin(bgr, skin_mask, self.detector, min_area=c.skin_min_area, pad=c.skin_pad)
+        return faces_in_skin(
+            bgr, skin_mask, self.detector, min_area=c.skin_min_area, pad=c.skin_pad
+        )
 
     def _per_camera(self, frame: Frame, key: tuple, compute: Any) -> list[np.ndarray | None]:
         """``compute(cam, image)`` for every camera with an image (None for the others), cached
         in the frame under ``(*key, cam)`` so that components sharing the frame share the result."""
         return [
-            None if image is None else frame.cache.get((*key, cam), lambda cam=cam, image=image: compute(cam, image))
+            None
+            if image is None
+            else frame.cache.get((*key, cam), lambda cam=cam, image=image: compute(cam, image))
             for cam, image in enumerate(frame.images)
         ]
 

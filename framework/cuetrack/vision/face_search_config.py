@@ -93,4 +93,6 @@ class FaceSearchConfig:
     @classmethod
     def from_params(cls, params: Any) -> FaceSearchConfig:
         """Take the fields of this class from any object that has attributes of the same names."""
-        return cls(**{f.name: getattr(params, f.name) for f in fields(cls) if hasattr(params, f.name)})
+        return cls(
+            **{f.name: getattr(params, f.name) for f in fields(cls) if hasattr(params, f.name)}
+        )

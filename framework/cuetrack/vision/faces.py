@@ -128,7 +128,9 @@ def _load_cascade(cascade: str) -> cv2.CascadeClassifier:
     return classifier
 
 
-def search_reduced(image: np.ndarray, scale: float, find: Callable[[np.ndarray], np.ndarray]) -> np.ndarray:
+def search_reduced(
+    image: np.ndarray, scale: float, find: Callable[[np.ndarray], np.ndarray]
+) -> np.ndarray:
     """``find`` on ``image`` reduced by ``scale`` (<= 1), its ``(K, 4)`` boxes back in ``image`` pixels.
 
     The cascade's cost grows with the pixels searched; a face tens of pixels wide is found as
@@ -213,7 +215,9 @@ class FaceDetector:
         """The detector's input: ``(H, W) uint8`` grey."""
         return cv2.cvtColor(bgr, cv2.COLOR_BGR2GRAY) if bgr.ndim == 3 else bgr
 
-    def _detect_grey(self, grey: np.ndarray, min_size: int | None = None, max_size: int | None = None) -> np.ndarray:
+    def _detect_grey(
+        self, grey: np.ndarray, min_size: int | None = None, max_size: int | None = None
+    ) -> np.ndarray:
         h, w = grey.shape[:2]
         min_side = self.min_size if min_size is None else int(min_size)
         max_side = self.max_size if max_size is None else int(max_size)

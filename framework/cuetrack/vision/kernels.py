@@ -51,13 +51,21 @@ def _hsv_bins_py(hsv, lut, w_h, w_s, table, out):
     rows, cols = out.shape
     for i in range(rows):
         for j in range(cols):
-            out[i, j] = table[lut[hsv[i, j, 0], 0] * w_h + lut[hsv[i, j, 1], 1] * w_s + lut[hsv[i, j, 2], 2]]
+            out[i, j] = table[
+                lut[hsv[i, j, 0], 0] * w_h + lut[hsv[i, j, 1], 1] * w_s + lut[hsv[i, j, 2], 2]
+            ]
 
 
 _hsv_bins_nb = _jit(_hsv_bins_py)
 
 
-def hsv_bins(hsv: np.ndarray, lut: np.ndarray, weights: np.ndarray, table: np.ndarray, out: np.ndarray | None = None) -> np.ndarray | None:
+def hsv_bins(
+    hsv: np.ndarray,
+    lut: np.ndarray,
+    weights: np.ndarray,
+    table: np.ndarray,
+    out: np.ndarray | None = None,
+) -> np.ndarray | None:
     """Bin image ``(h, w)`` of the table's dtype from an ``(h, w, 3) uint8`` HSV image, or None.
 
     ``lut`` (1, 256, 3) uint8 channel codes, ``weights`` (1, 3) code multipliers (the last 1),
@@ -260,7 +268,9 @@ _disk_box_nb = _jit(_disk_box_py)
 _disk_mean_nb = _jit(_disk_mean_py)
 
 
-def disk_table_mean(hsv_image, centres: np.ndarray, radii: np.ndarray, pattern: np.ndarray, table: np.ndarray) -> np.ndarray:
+def disk_table_mean(
+    hsv_image, centres: np.ndarray, radii: np.ndarray, pattern: np.ndarray, table: np.ndarray
+) -> np.ndarray:
     """Mean of ``table[(H << 8) | S]`` over each particle's disk samples (the skin cue's Eq. 15).
 
     Parameters
@@ -303,7 +313,9 @@ def disk_table_mean(hsv_image, centres: np.ndarray, radii: np.ndarray, pattern: 
     used = flat[inside]
     rows = used // width
     cols = used - rows * width
-    buffer = hsv_image.ensure(int(rows.min()), int(rows.max()) + 1, int(cols.min()), int(cols.max()) + 1)
+    buffer = hsv_image.ensure(
+        int(rows.min()), int(rows.max()) + 1, int(cols.min()), int(cols.max()) + 1
+    )
     channels = buffer.reshape(-1)
     at = flat * 3
     key = (np.take(channels, at).astype(np.intp) << 8) | np.take(channels, at + 1)
@@ -340,7 +352,9 @@ def _patch_sample_py(uv0, axes, offsets, width, height, grey, gy0, gx0, gw, valu
 _patch_sample_nb = _jit(_patch_sample_py)
 
 
-def patch_coordinates(uv0: np.ndarray, axes: np.ndarray, offsets: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def patch_coordinates(
+    uv0: np.ndarray, axes: np.ndarray, offsets: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
     """``(N, S) float32`` pixel u and v of ``uv0 + sum_d o_d * axis_d`` (float32 arithmetic).
 
     ``axes`` (N, D, 2): the pixel vectors of the patch's D unit offsets (D = 2: a plane; 3: a
@@ -354,7 +368,9 @@ def patch_coordinates(uv0: np.ndarray, axes: np.ndarray, offsets: np.ndarray) ->
     return u, v
 
 
-def patch_box(uv0: np.ndarray, axes: np.ndarray, offsets: np.ndarray, width: int, height: int) -> tuple[int, int, int, int] | None:
+def patch_box(
+    uv0: np.ndarray, axes: np.ndarray, offsets: np.ndarray, width: int, height: int
+) -> tuple[int, int, int, int] | None:
     """``(y0, y1, x0, x1)`` covering every in-image patch sample, or None if no patch meets the image.
 
     ``uv0`` (N, 2) float32 patch centres, ``axes`` (N, D, 2) float32 pixel vectors of the patch's
@@ -409,7 +425,19 @@ def patch_samples(
     if enabled():
         values = np.empty((n, s), np.float32)
         inside = np.empty((n, s), np.bool_)
-        _patch_sample_nb(uv0, axes, offsets, width, height, grey.reshape(-1), gy0, gx0, grey.shape[1], values, inside)
+        _patch_sample_nb(
+            uv0,
+            axes,
+            offsets,
+            width,
+            height,
+            grey.reshape(-1),
+            gy0,
+            gx0,
+            grey.shape[1],
+            values,
+            inside,
+        )
         return values, inside
     u, v = patch_coordinates(uv0, axes, offsets)
     with np.errstate(invalid="ignore"):
@@ -454,7 +482,9 @@ def _masked_ncc_py(a, b, mask, start, stop, min_count, out):
 _masked_ncc_nb = _jit(_masked_ncc_py)
 
 
-def masked_ncc(a: np.ndarray, b: np.ndarray, mask: np.ndarray, start: int, stop: int, min_valid: float) -> np.ndarray:
+def masked_ncc(
+    a: np.ndarray, b: np.ndarray, mask: np.ndarray, start: int, stop: int, min_valid: float
+) -> np.ndarray:
     """NCC of samples ``start:stop`` of ``a``, ``b`` ``(N, S) float32`` where ``mask`` ``(N, S)``.
 
     Accumulated in float64. Returns ``(N,) float64``; NaN where fewer than ``min_valid`` of the
@@ -481,7 +511,29 @@ def masked_ncc(a: np.ndarray, b: np.ndarray, mask: np.ndarray, start: int, stop:
     return np.where(count >= max(min_count, 1), ncc, np.nan)
 
 
-def _pair_ncc_py(uv0a, axa, ga, gya, gxa, gwa, wa, ha, uv0b, axb, gb, gyb, gxb, gwb, wb, hb, offsets, starts, stops, min_counts, out):
+def _pair_ncc_py(
+    uv0a,
+    axa,
+    ga,
+    gya,
+    gxa,
+    gwa,
+    wa,
+    ha,
+    uv0b,
+    axb,
+    gb,
+    gyb,
+    gxb,
+    gwb,
+    wb,
+    hb,
+    offsets,
+    starts,
+    stops,
+    min_counts,
+    out,
+):
     n = uv0a.shape[0]
     half = np.float32(0.5)
     zero = np.float32(0.0)
@@ -539,7 +591,9 @@ def _pair_ncc_py(uv0a, axa, ga, gya, gxa, gwa, wa, ha, uv0b, axb, gb, gyb, gxb, 
 _pair_ncc_nb = _jit(_pair_ncc_py)
 
 
-def pair_ncc(view_a: tuple, view_b: tuple, offsets: np.ndarray, slices: list[slice], min_valid: float) -> np.ndarray:
+def pair_ncc(
+    view_a: tuple, view_b: tuple, offsets: np.ndarray, slices: list[slice], min_valid: float
+) -> np.ndarray:
     """NCC of every particle's patches between two cameras: ``(patches, N) float64``, NaN where not comparable.
 
     ``view_a``, ``view_b``: ``(uv0, axes, grey, origin, width, height)`` of each camera (see
@@ -547,7 +601,9 @@ def pair_ncc(view_a: tuple, view_b: tuple, offsets: np.ndarray, slices: list[sli
     ``min_valid`` of its samples. Same numbers as :func:`patch_samples` + :func:`masked_ncc`
     (which is what runs without the compiled loops).
     """
-    min_counts = np.array([max(math.ceil(min_valid * (sl.stop - sl.start)), 1) for sl in slices], np.int64)
+    min_counts = np.array(
+        [max(math.ceil(min_valid * (sl.stop - sl.start)), 1) for sl in slices], np.int64
+    )
     if enabled():
         uv0a, axa, grey_a, (gya, gxa), wa, ha = view_a
         uv0b, axb, grey_b, (gyb, gxb), wb, hb = view_b
@@ -555,9 +611,27 @@ def pair_ncc(view_a: tuple, view_b: tuple, offsets: np.ndarray, slices: list[sli
         starts = np.array([sl.start for sl in slices], np.int64)
         stops = np.array([sl.stop for sl in slices], np.int64)
         _pair_ncc_nb(
-            uv0a, axa, grey_a.reshape(-1), gya, gxa, grey_a.shape[1], wa, ha,
-            uv0b, axb, grey_b.reshape(-1), gyb, gxb, grey_b.shape[1], wb, hb,
-            offsets, starts, stops, min_counts, out,
+            uv0a,
+            axa,
+            grey_a.reshape(-1),
+            gya,
+            gxa,
+            grey_a.shape[1],
+            wa,
+            ha,
+            uv0b,
+            axb,
+            grey_b.reshape(-1),
+            gyb,
+            gxb,
+            grey_b.shape[1],
+            wb,
+            hb,
+            offsets,
+            starts,
+            stops,
+            min_counts,
+            out,
         )
         return out
     samples = []
@@ -600,8 +674,12 @@ def _outline_sums_py(uv0, down, points, normals, gx, gy, gy0, gx0, out):
             fu = u - b
             fv = v - a
             # The numpy twin's order of operations, so both paths agree to rounding.
-            sx = (gx[a, b] * (1 - fu) + gx[a, b + 1] * fu) * (1 - fv) + (gx[a + 1, b] * (1 - fu) + gx[a + 1, b + 1] * fu) * fv
-            sy = (gy[a, b] * (1 - fu) + gy[a, b + 1] * fu) * (1 - fv) + (gy[a + 1, b] * (1 - fu) + gy[a + 1, b + 1] * fu) * fv
+            sx = (gx[a, b] * (1 - fu) + gx[a, b + 1] * fu) * (1 - fv) + (
+                gx[a + 1, b] * (1 - fu) + gx[a + 1, b + 1] * fu
+            ) * fv
+            sy = (gy[a, b] * (1 - fu) + gy[a, b + 1] * fu) * (1 - fv) + (
+                gy[a + 1, b] * (1 - fu) + gy[a + 1, b + 1] * fu
+            ) * fv
             nx = (normals[j, 0] * rx + normals[j, 1] * dx) * inv
             ny = (normals[j, 0] * ry + normals[j, 1] * dy) * inv
             aligned += abs(sx * nx + sy * ny)
@@ -613,7 +691,9 @@ def _outline_sums_py(uv0, down, points, normals, gx, gy, gy0, gx0, out):
 _outline_sums_nb = _jit(_outline_sums_py)
 
 
-def outline_geometry(uv0: np.ndarray, down: np.ndarray, points: np.ndarray, normals: np.ndarray) -> tuple[np.ndarray, ...]:
+def outline_geometry(
+    uv0: np.ndarray, down: np.ndarray, points: np.ndarray, normals: np.ndarray
+) -> tuple[np.ndarray, ...]:
     """Every particle's outline points and unit normals in the image (numpy).
 
     Parameters
@@ -632,8 +712,16 @@ def outline_geometry(uv0: np.ndarray, down: np.ndarray, points: np.ndarray, norm
         the normal's coefficients are divided by their length; 0 where ``down`` is 0).
     """
     right = np.stack([down[:, 1], -down[:, 0]], axis=1)
-    u = uv0[:, None, 0] + points[None, :, 0] * right[:, None, 0] + points[None, :, 1] * down[:, None, 0]
-    v = uv0[:, None, 1] + points[None, :, 0] * right[:, None, 1] + points[None, :, 1] * down[:, None, 1]
+    u = (
+        uv0[:, None, 0]
+        + points[None, :, 0] * right[:, None, 0]
+        + points[None, :, 1] * down[:, None, 0]
+    )
+    v = (
+        uv0[:, None, 1]
+        + points[None, :, 0] * right[:, None, 1]
+        + points[None, :, 1] * down[:, None, 1]
+    )
     length = np.hypot(down[:, 0], down[:, 1])
     scale = np.where(length > 0, length, 1.0)[:, None]
     nx = (normals[None, :, 0] * right[:, None, 0] + normals[None, :, 1] * down[:, None, 0]) / scale

@@ -107,7 +107,10 @@ class SkinModel:
         if skin.shape[0] == 0:
             raise DataError("no skin pixels (label 1) in the file", path=path)
         return cls.from_pixels(
-            skin, n_h, n_s, provenance=f"UCI Skin Segmentation ({Path(path).name}): {skin.shape[0]} skin pixels"
+            skin,
+            n_h,
+            n_s,
+            provenance=f"UCI Skin Segmentation ({Path(path).name}): {skin.shape[0]} skin pixels",
         )
 
     @classmethod
@@ -167,7 +170,9 @@ class SkinModel:
             with loaded as data:
                 missing = [k for k in REQUIRED_KEYS if k not in data.files]
                 if missing:
-                    raise DataError(f"not a skin model: missing key(s) {', '.join(missing)}", path=path)
+                    raise DataError(
+                        f"not a skin model: missing key(s) {', '.join(missing)}", path=path
+                    )
                 version = int(data["format_version"])
                 hist = np.asarray(data["histogram"], dtype=np.float64)
                 n_h, n_s = int(data["n_h"]), int(data["n_s"])
@@ -175,11 +180,18 @@ class SkinModel:
         except DataError:
             raise
         except (OSError, ValueError, zipfile.BadZipFile, EOFError, TypeError) as exc:
-            raise DataError(f"not a readable .npz skin model ({type(exc).__name__})", path=path) from None
+            raise DataError(
+                f"not a readable .npz skin model ({type(exc).__name__})", path=path
+            ) from None
         if version != FORMAT_VERSION:
-            raise DataError(f"unsupported skin model format_version {version} (expected {FORMAT_VERSION})", path=path)
+            raise DataError(
+                f"unsupported skin model format_version {version} (expected {FORMAT_VERSION})",
+                path=path,
+            )
         if hist.shape != (n_h, n_s):
-            raise DataError(f"histogram has shape {hist.shape}, expected (n_h, n_s) = ({n_h}, {n_s})", path=path)
+            raise DataError(
+                f"histogram has shape {hist.shape}, expected (n_h, n_s) = ({n_h}, {n_s})", path=path
+            )
         try:
             _check_histogram(hist)
         except ValueError as exc:
@@ -214,14 +226,19 @@ class SkinModel:
         """
         return self.probability_image(bgr) >= threshold
 
-    def classify_pixels(self, bgr: np.ndarray, threshold: float = PAPER_SKIN_THRESHOLD) -> np.ndarray:
+    def classify_pixels(
+        self, bgr: np.ndarray, threshold: float = PAPER_SKIN_THRESHOLD
+    ) -> np.ndarray:
         """``(M,) bool`` skin decision for ``(M, 3) uint8`` BGR pixels."""
-        hsv = cv2.cvtColor(np.asarray(bgr, np.uint8).reshape(-1, 1, 3), cv2.COLOR_BGR2HSV).reshape(-1, 3)
+        hsv = cv2.cvtColor(np.asarray(bgr, np.uint8).reshape(-1, 1, 3), cv2.COLOR_BGR2HSV).reshape(
+            -1, 3
+        )
         return self.probability_of_hsv(hsv[:, 0], hsv[:, 1]) >= threshold
 
 
 def frame_skin_probability(frame: Frame, cam: int, model: SkinModel) -> np.ndarray | None:
     """``(H, W) float32`` skin probability image of camera ``cam``, memoised per frame and model."""
+
     def compute() -> np.ndarray | None:
         hsv = frame_hsv(frame, cam)
         return None if hsv is None else model.probability_image_hsv(hsv)
@@ -243,7 +260,9 @@ def read_uci_file(path: str | Path) -> tuple[np.ndarray, np.ndarray]:
     try:
         data = np.loadtxt(path, dtype=np.int64, ndmin=2)
     except ValueError as exc:
-        raise DataError(f"not a UCI skin file (lines 'B G R label'): {str(exc).splitlines()[0]}", path=path) from None
+        raise DataError(
+            f"not a UCI skin file (lines 'B G R label'): {str(exc).splitlines()[0]}", path=path
+        ) from None
     if data.shape[0] == 0 or data.shape[1] != 4:
         raise DataError(f"expected 4 columns 'B G R label', got {data.shape[1]}", path=path)
     if data[:, :3].min() < 0 or data[:, :3].max() > 255:

@@ -98,7 +98,9 @@ def skin_regions(
     n, _, stats, _ = cv2.connectedComponentsWithStats(mask, connectivity=8)
     stats = stats[1:]  # label 0 is the background
     keep = stats[:, cv2.CC_STAT_AREA] >= min_area
-    boxes = stats[keep][:, [cv2.CC_STAT_LEFT, cv2.CC_STAT_TOP, cv2.CC_STAT_WIDTH, cv2.CC_STAT_HEIGHT]]
+    boxes = stats[keep][
+        :, [cv2.CC_STAT_LEFT, cv2.CC_STAT_TOP, cv2.CC_STAT_WIDTH, cv2.CC_STAT_HEIGHT]
+    ]
     if boxes.shape[0] == 0:
         return np.zeros((0, 4), dtype=np.int32)
     return merge_intersecting(pad_boxes(boxes, pad, width, height))

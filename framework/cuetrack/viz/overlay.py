@@ -103,10 +103,14 @@ class BirdsEye:
         """The panel with a 0.5 m grid and the camera centres ``(C, 3)``."""
         panel = np.full((self.size, self.size, 3), PANEL_BG, dtype=np.uint8)
         step = 0.5
-        for value in np.arange(np.floor(self.origin[0] / step) * step, self.origin[0] + self.span, step):
+        for value in np.arange(
+            np.floor(self.origin[0] / step) * step, self.origin[0] + self.span, step
+        ):
             u = int(round((value - self.origin[0]) / self.span * (self.size - 1)))
             cv2.line(panel, (u, 0), (u, self.size - 1), GRID, 1)
-        for value in np.arange(np.floor(self.origin[1] / step) * step, self.origin[1] + self.span, step):
+        for value in np.arange(
+            np.floor(self.origin[1] / step) * step, self.origin[1] + self.span, step
+        ):
             v = (self.size - 1) - int(round((value - self.origin[1]) / self.span * (self.size - 1)))
             cv2.line(panel, (0, v), (self.size - 1, v), GRID, 1)
         for u, v in self.to_pixels(cameras):
@@ -116,7 +120,9 @@ class BirdsEye:
         cv2.putText(panel, "bird's-eye X-Z, 0.5 m grid", (6, 16), font, 0.45, TEXT, 1, cv2.LINE_AA)
         cv2.putText(panel, "estimate", (6, self.size - 30), font, 0.45, ESTIMATE, 1, cv2.LINE_AA)
         cv2.putText(panel, "ground truth", (6, self.size - 12), font, 0.45, TRUTH, 1, cv2.LINE_AA)
-        cv2.putText(panel, "cameras", (self.size - 70, self.size - 12), font, 0.45, CAMERA, 1, cv2.LINE_AA)
+        cv2.putText(
+            panel, "cameras", (self.size - 70, self.size - 12), font, 0.45, CAMERA, 1, cv2.LINE_AA
+        )
         return panel
 
     def trail(self, panel: np.ndarray, xyz: np.ndarray, colour: tuple[int, int, int]) -> None:
@@ -211,7 +217,8 @@ class OverlayRenderer:
         self.birdseye = BirdsEye(np.concatenate(extent), PANEL_HEIGHT)
         self.panel = self.birdseye.background(cams)
         self.view_sizes = [
-            (int(round(c.width * PANEL_HEIGHT / c.height)) // 2 * 2, PANEL_HEIGHT) for c in rig.cameras
+            (int(round(c.width * PANEL_HEIGHT / c.height)) // 2 * 2, PANEL_HEIGHT)
+            for c in rig.cameras
         ]
         self.size = (sum(w for w, _ in self.view_sizes) + PANEL_HEIGHT, PANEL_HEIGHT)
         self._est_trail: list[np.ndarray] = []
@@ -233,7 +240,11 @@ class OverlayRenderer:
         """
         row = self.track.row(frame.index)
         est = np.full(3, np.nan) if row is None else self.track.xyz[row]
-        radius = DEFAULT_RADIUS if row is None or not np.isfinite(self.track.r[row]) else float(self.track.r[row])
+        radius = (
+            DEFAULT_RADIUS
+            if row is None or not np.isfinite(self.track.r[row])
+            else float(self.track.r[row])
+        )
         state = "" if row is None else str(self.track.state[row])
         truth = self._truth_at(frame.index)
         self._est_trail.append(est)
@@ -249,7 +260,9 @@ class OverlayRenderer:
                 draw_head(canvas, self.rig, cam, est, radius, ESTIMATE, torso=True)
             view = _fit(canvas, size)
             name = ("left", "right")[cam] if cam < 2 else f"camera {cam}"
-            cv2.putText(view, name, (8, 20), cv2.FONT_HERSHEY_SIMPLEX, 0.55, (0, 0, 0), 3, cv2.LINE_AA)
+            cv2.putText(
+                view, name, (8, 20), cv2.FONT_HERSHEY_SIMPLEX, 0.55, (0, 0, 0), 3, cv2.LINE_AA
+            )
             cv2.putText(view, name, (8, 20), cv2.FONT_HERSHEY_SIMPLEX, 0.55, TEXT, 1, cv2.LINE_AA)
             views.append(view)
         panel = self.panel.copy()
@@ -257,8 +270,19 @@ class OverlayRenderer:
         self.birdseye.trail(panel, np.array(self._est_trail), ESTIMATE)
         out = np.concatenate([*views, panel], axis=1)
         label = f"frame {frame.index}  t={frame.timestamp:.2f}s  {state}"
-        cv2.putText(out, label, (8, PANEL_HEIGHT - 10), cv2.FONT_HERSHEY_SIMPLEX, 0.55, (0, 0, 0), 3, cv2.LINE_AA)
-        cv2.putText(out, label, (8, PANEL_HEIGHT - 10), cv2.FONT_HERSHEY_SIMPLEX, 0.55, TEXT, 1, cv2.LINE_AA)
+        cv2.putText(
+            out,
+            label,
+            (8, PANEL_HEIGHT - 10),
+            cv2.FONT_HERSHEY_SIMPLEX,
+            0.55,
+            (0, 0, 0),
+            3,
+            cv2.LINE_AA,
+        )
+        cv2.putText(
+            out, label, (8, PANEL_HEIGHT - 10), cv2.FONT_HERSHEY_SIMPLEX, 0.55, TEXT, 1, cv2.LINE_AA
+        )
         return out
 
 
@@ -305,7 +329,9 @@ def render_overlay_video(
     if max_frames is not None and total is not None:
         total = min(total, int(max_frames))
     try:
-        with progress_bar(total=total, enabled=progress, desc=f"video {out.name}", unit="frame", leave=False) as bar:
+        with progress_bar(
+            total=total, enabled=progress, desc=f"video {out.name}", unit="frame", leave=False
+        ) as bar:
             for count, frame in enumerate(source):
                 if max_frames is not None and count >= max_frames:
                     break

@@ -193,7 +193,9 @@ def plot_bars(
             offsets = x - 0.4 + width * (i + 0.5)
             ok = np.isfinite(m)
             yerr = np.where(np.isfinite(s), s, 0.0)[ok]
-            ax.bar(offsets[ok], m[ok], width * 0.95, yerr=yerr, capsize=3, color=colour(i), label=label)
+            ax.bar(
+                offsets[ok], m[ok], width * 0.95, yerr=yerr, capsize=3, color=colour(i), label=label
+            )
         ax.set_xticks(x)
         ax.set_xticklabels(list(groups), rotation=20, ha="right")
         ax.set_ylabel(ylabel)

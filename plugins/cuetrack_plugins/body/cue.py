@@ -122,13 +122,19 @@ class BodyHistogramCue:
         if bins is None:
             return None
         region_centres, half = torso_regions(centres, radii)
-        coefficient, n_inside = grid_bhattacharyya(bins, region_centres, half, self.samples_per_side, target)
+        coefficient, n_inside = grid_bhattacharyya(
+            bins, region_centres, half, self.samples_per_side, target
+        )
         return np.sqrt(np.maximum(0.0, 1.0 - coefficient)), n_inside > 0
 
-    def _capture(self, frame: Frame, cam: int, centre: np.ndarray, radius: float) -> np.ndarray | None:
+    def _capture(
+        self, frame: Frame, cam: int, centre: np.ndarray, radius: float
+    ) -> np.ndarray | None:
         if not (np.all(np.isfinite(centre)) and np.isfinite(radius) and radius > 0):
             return None
-        result = self.histograms(frame, cam, np.asarray(centre, dtype=np.float64)[None, :], np.array([radius]))
+        result = self.histograms(
+            frame, cam, np.asarray(centre, dtype=np.float64)[None, :], np.array([radius])
+        )
         if result is None or not result[1][0]:
             return None
         return result[0][0]
@@ -166,7 +172,11 @@ class BodyHistogramCue:
                 if head is not None:
                     self.targets[cam] = self._capture(frame, cam, *head)
             target = self.targets[cam]
-            result = None if target is None else self.distances(frame, cam, views.centres[cam], views.radii[cam], target)
+            result = (
+                None
+                if target is None
+                else self.distances(frame, cam, views.centres[cam], views.radii[cam], target)
+            )
             if result is None:
                 observed[cam] = False
                 continue
@@ -180,9 +190,15 @@ class BodyHistogramCue:
         if self.adapt_rate <= 0.0:
             return
         for cam, target in enumerate(self.targets):
-            if target is None or cam >= estimate_views.visible.shape[0] or not estimate_views.visible[cam, 0]:
+            if (
+                target is None
+                or cam >= estimate_views.visible.shape[0]
+                or not estimate_views.visible[cam, 0]
+            ):
                 continue
-            result = self.histograms(frame, cam, estimate_views.centres[cam, :1], estimate_views.radii[cam, :1])
+            result = self.histograms(
+                frame, cam, estimate_views.centres[cam, :1], estimate_views.radii[cam, :1]
+            )
             if result is None or not result[1][0]:
                 continue
             hist = result[0]
@@ -210,7 +226,9 @@ def validate(params: BodyCueParams, where: str = "body") -> None:
     if not 0.0 <= params.adapt_rate <= 1.0:
         raise ConfigError(f"{where}.adapt_rate = {params.adapt_rate!r}: must be in [0, 1]")
     if not 0.0 <= params.adapt_max_distance <= 1.0:
-        raise ConfigError(f"{where}.adapt_max_distance = {params.adapt_max_distance!r}: must be in [0, 1]")
+        raise ConfigError(
+            f"{where}.adapt_max_distance = {params.adapt_max_distance!r}: must be in [0, 1]"
+        )
 
 
 def build_body_cue(params: BodyCueParams, context: object = None) -> BodyHistogramCue:

@@ -70,15 +70,23 @@ class FaceDetectionCue:
     def __init__(self, rig: Rig, params: FaceCueParams) -> None:
         for key in ("sigma", "max_penalty", "size_tolerance"):
             if not getattr(params, key) > 0:
-                raise ConfigError(f"tracker.cue_params.face.{key} must be > 0, got {getattr(params, key)}")
+                raise ConfigError(
+                    f"tracker.cue_params.face.{key} must be > 0, got {getattr(params, key)}"
+                )
         if params.size_tolerance < 1.0:
-            raise ConfigError(f"tracker.cue_params.face.size_tolerance must be >= 1, got {params.size_tolerance}")
+            raise ConfigError(
+                f"tracker.cue_params.face.size_tolerance must be >= 1, got {params.size_tolerance}"
+            )
         if params.every_frames < 1:
-            raise ConfigError(f"tracker.cue_params.face.every_frames must be >= 1, got {params.every_frames}")
+            raise ConfigError(
+                f"tracker.cue_params.face.every_frames must be >= 1, got {params.every_frames}"
+            )
         self.rig = rig
         self.params = params
         self.config = FaceSearchConfig.from_params(params)
-        self.detector = FaceDetector.from_config(self.config, roi_pad=0.0)  # it crops its own region
+        self.detector = FaceDetector.from_config(
+            self.config, roi_pad=0.0
+        )  # it crops its own region
         self._steps = 0
         self.last_match: FaceMatch | None = None
 
@@ -126,7 +134,9 @@ class FaceDetectionCue:
         prior = positions.mean(axis=0)
         spread = np.cov(positions.T) if n > 1 else np.zeros((3, 3))
         prior_cov = spread + np.eye(3) * self.params.sigma**2
-        match = match_faces(self.rig, self.boxes(views, frame), self.config, prior=prior, prior_cov=prior_cov)
+        match = match_faces(
+            self.rig, self.boxes(views, frame), self.config, prior=prior, prior_cov=prior_cov
+        )
         if match is None:
             return np.zeros(n)
         self.last_match = match

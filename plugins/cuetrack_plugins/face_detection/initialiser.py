@@ -119,14 +119,20 @@ class FaceDetectionInitialiser:
         they are only worth what a tracker's cues, with the targets of an earlier track, say of
         them: the particle filter uses them to re-acquire a lost person (``tracker.reacquire``).
         """
-        boxes = [None if b is None else inside_border(b, image.shape[1], image.shape[0])
-                 for b, image in zip(self.search.skin_boxes(frame), frame.images)]
+        boxes = [
+            None if b is None else inside_border(b, image.shape[1], image.shape[0])
+            for b, image in zip(self.search.skin_boxes(frame), frame.images)
+        ]
         matches = match_candidates(self.rig, boxes, self.search.config, limit)
         spread = self.params.candidate_position_std
         return [self._draw(m, n_particles, rng, spread) for m in matches]
 
     def _draw(
-        self, match: FaceMatch, n_particles: int, rng: np.random.Generator, position_std: float | None = None
+        self,
+        match: FaceMatch,
+        n_particles: int,
+        rng: np.random.Generator,
+        position_std: float | None = None,
     ) -> Initialisation:
         """Particles around a match, and the match's boxes.
 

@@ -94,7 +94,9 @@ class GradientCache:
         self.box: tuple[int, int, int, int] | None = None  # y0, y1, x0, x1 (exclusive ends)
         self.gx = self.gy = np.zeros((0, 0), np.float32)
 
-    def covering(self, y0: int, y1: int, x0: int, x1: int) -> tuple[np.ndarray, np.ndarray, tuple[int, int]]:
+    def covering(
+        self, y0: int, y1: int, x0: int, x1: int
+    ) -> tuple[np.ndarray, np.ndarray, tuple[int, int]]:
         """``gx, gy`` over a rectangle containing rows ``y0..y1-1`` and columns ``x0..x1-1``, and its origin."""
         h, w = self.image.shape[:2]
         y0, y1, x0, x1 = max(y0, 0), min(y1, h), max(x0, 0), min(x1, w)
@@ -156,7 +158,9 @@ class HeadOutlineCue:
         normals : (N, K, 2) float64
             Outward unit normals in the image.
         """
-        u, v, nx, ny = kernels.outline_geometry(views.centres[cam], self.image_down(views, cam), self.points, self.normals)
+        u, v, nx, ny = kernels.outline_geometry(
+            views.centres[cam], self.image_down(views, cam), self.points, self.normals
+        )
         return u, v, np.stack([nx, ny], axis=2)
 
     def scores(self, frame: Frame, cam: int, views: ParticleViews) -> np.ndarray:
@@ -176,8 +180,10 @@ class HeadOutlineCue:
         # The rectangle every outline point lies in (+1: bilinear reads the next pixel too).
         lo = np.floor(np.min(uv0[ok] - reach[ok, None], axis=0)).astype(int)
         hi = np.ceil(np.max(uv0[ok] + reach[ok, None], axis=0)).astype(int) + 2
-        gradient = frame.cache.get(("outline_gradient", cam, self.params.blur_sigma_px),
-                                   lambda: GradientCache(image, self.params.blur_sigma_px))
+        gradient = frame.cache.get(
+            ("outline_gradient", cam, self.params.blur_sigma_px),
+            lambda: GradientCache(image, self.params.blur_sigma_px),
+        )
         gx, gy, origin = gradient.covering(int(lo[1]), int(hi[1]), int(lo[0]), int(hi[0]))
         sums = kernels.outline_sums(uv0, down, self.points, self.normals, gx, gy, origin)
         aligned, magnitude, count = sums[:, 0], sums[:, 1], sums[:, 2]
@@ -193,7 +199,9 @@ class HeadOutlineCue:
                 total += self.unseen_log_lik
                 continue
             score = self.scores(frame, cam, views)
-            total += np.where(np.isfinite(score), self.params.sharpness * (score - 1.0), self.unseen_log_lik)
+            total += np.where(
+                np.isfinite(score), self.params.sharpness * (score - 1.0), self.unseen_log_lik
+            )
         return total
 
 

@@ -70,13 +70,17 @@ class SkinColourCue:
         self.pattern = unit_disk_pattern(disk_samples if mode == "disk" else 1)
         # q_skin of every raw (H, S) byte pair, indexed by (H << 8) | S (the model's public lookup).
         keys = np.arange(65536)
-        self.table = np.ascontiguousarray(model.probability_of_hsv(keys >> 8, keys & 255), dtype=np.float32)
+        self.table = np.ascontiguousarray(
+            model.probability_of_hsv(keys >> 8, keys & 255), dtype=np.float32
+        )
         self.unseen_log_lik = self.weight * math.log(self.floor)
 
     def start(self, frame: Frame, views: ParticleViews, target: TargetInfo) -> None:
         """Nothing to capture: the skin model is fixed."""
 
-    def probabilities(self, hsv: LazyImage | np.ndarray, centres: np.ndarray, radii: np.ndarray) -> np.ndarray:
+    def probabilities(
+        self, hsv: LazyImage | np.ndarray, centres: np.ndarray, radii: np.ndarray
+    ) -> np.ndarray:
         """Mean skin probability of each particle's sampled points in one image.
 
         Parameters
@@ -92,13 +96,17 @@ class SkinColourCue:
         """
         if not isinstance(hsv, LazyImage):
             image = np.ascontiguousarray(hsv, dtype=np.uint8)
-            hsv = LazyImage(image.shape[:2], 3, np.uint8, lambda y0, y1, x0, x1, out: image[y0:y1, x0:x1])
+            hsv = LazyImage(
+                image.shape[:2], 3, np.uint8, lambda y0, y1, x0, x1, out: image[y0:y1, x0:x1]
+            )
         if self.face_drop:
             # The face is the lower part of the head (hair above): sample it there.
             centres = centres + np.stack([np.zeros_like(radii), self.face_drop * radii], axis=1)
         return disk_table_mean(hsv, centres, radii * self.disk_scale, self.pattern, self.table)
 
-    def per_camera_log_likelihood(self, views: ParticleViews, frame: Frame) -> tuple[np.ndarray, np.ndarray]:
+    def per_camera_log_likelihood(
+        self, views: ParticleViews, frame: Frame
+    ) -> tuple[np.ndarray, np.ndarray]:
         """``(C, N)`` log-likelihoods and the ``(C, N)`` mask of where they apply."""
         n_cams, n = views.visible.shape
         values = np.full((n_cams, n), self.unseen_log_lik)
@@ -123,16 +131,22 @@ def load_model(spec: str, where: str) -> SkinModel:
     if spec == "default":
         return SkinModel.default()
     if not spec:
-        raise ConfigError(f"{where}.model is empty: give 'default' or the path of a .npz skin model")
+        raise ConfigError(
+            f"{where}.model is empty: give 'default' or the path of a .npz skin model"
+        )
     return SkinModel.load(Path(spec).expanduser())
 
 
 def validate(params: SkinCueParams, where: str = "skin") -> None:
     """Raise ConfigError (naming the key and value) for unusable parameters."""
     if params.mode not in MODES:
-        raise ConfigError(f"{where}.mode = {params.mode!r}: unknown skin cue mode; expected one of {', '.join(MODES)}")
+        raise ConfigError(
+            f"{where}.mode = {params.mode!r}: unknown skin cue mode; expected one of {', '.join(MODES)}"
+        )
     if not isinstance(params.disk_samples, int) or params.disk_samples < 1:
-        raise ConfigError(f"{where}.disk_samples = {params.disk_samples!r}: must be an integer >= 1")
+        raise ConfigError(
+            f"{where}.disk_samples = {params.disk_samples!r}: must be an integer >= 1"
+        )
     if not (math.isfinite(params.disk_scale) and 0.0 < params.disk_scale <= 2.0):
         raise ConfigError(f"{where}.disk_scale = {params.disk_scale!r}: must be in (0, 2]")
     if not (math.isfinite(params.floor) and 0.0 < params.floor < 1.0):
@@ -140,7 +154,9 @@ def validate(params: SkinCueParams, where: str = "skin") -> None:
     if not (math.isfinite(params.weight) and params.weight >= 0.0):
         raise ConfigError(f"{where}.weight = {params.weight!r}: must be finite and >= 0")
     if not (math.isfinite(params.face_drop) and -1.0 <= params.face_drop <= 1.0):
-        raise ConfigError(f"{where}.face_drop = {params.face_drop!r}: must be in [-1, 1] (head radii)")
+        raise ConfigError(
+            f"{where}.face_drop = {params.face_drop!r}: must be in [-1, 1] (head radii)"
+        )
 
 
 def build_skin_cue(params: SkinCueParams, context: object = None) -> SkinColourCue:

@@ -72,13 +72,21 @@ class StereoConsistencyCue:
         if params.grid < 2:
             raise ConfigError(f"tracker.cue_params.stereo.grid must be >= 2, got {params.grid}")
         if params.sharpness < 0:
-            raise ConfigError(f"tracker.cue_params.stereo.sharpness must be >= 0, got {params.sharpness}")
+            raise ConfigError(
+                f"tracker.cue_params.stereo.sharpness must be >= 0, got {params.sharpness}"
+            )
         if not 0.0 < params.min_valid <= 1.0:
-            raise ConfigError(f"tracker.cue_params.stereo.min_valid must be in (0, 1], got {params.min_valid}")
+            raise ConfigError(
+                f"tracker.cue_params.stereo.min_valid must be in (0, 1], got {params.min_valid}"
+            )
         if not params.sphere_above_deg >= 0:
-            raise ConfigError(f"tracker.cue_params.stereo.sphere_above_deg must be >= 0, got {params.sphere_above_deg}")
+            raise ConfigError(
+                f"tracker.cue_params.stereo.sphere_above_deg must be >= 0, got {params.sphere_above_deg}"
+            )
         if params.surface not in SURFACES:
-            raise ConfigError(f"tracker.cue_params.stereo.surface = {params.surface!r}: expected one of {', '.join(SURFACES)}")
+            raise ConfigError(
+                f"tracker.cue_params.stereo.surface = {params.surface!r}: expected one of {', '.join(SURFACES)}"
+            )
         self.params = params
         self.rig = rig
         self.surface = resolve_surface(rig, params.surface, params.sphere_above_deg)
@@ -91,8 +99,14 @@ class StereoConsistencyCue:
             # disk, each lifted towards the cameras to the sphere's surface (depth in head radii).
             rho2 = (gx**2 + gy**2) * params.head_extent**2
             keep = rho2 <= 1.0 + 1e-9
-            head = np.stack([gx[keep] * params.head_extent, gy[keep] * params.head_extent,
-                             np.sqrt(np.maximum(1.0 - rho2[keep], 0.0))], axis=1)
+            head = np.stack(
+                [
+                    gx[keep] * params.head_extent,
+                    gy[keep] * params.head_extent,
+                    np.sqrt(np.maximum(1.0 - rho2[keep], 0.0)),
+                ],
+                axis=1,
+            )
         else:
             head = np.stack([gx * params.head_extent, gy * params.head_extent, zeros], axis=1)
         offsets = [head]
@@ -186,7 +200,9 @@ class StereoConsistencyCue:
             if cams[a] is None or cams[b] is None:
                 total += p.sharpness * (p.unseen_ncc - 1.0)
                 continue
-            stacked = kernels.pair_ncc(cams[a], cams[b], self.offsets, self.patch_slices, p.min_valid)
+            stacked = kernels.pair_ncc(
+                cams[a], cams[b], self.offsets, self.patch_slices, p.min_valid
+            )
             counted = np.isfinite(stacked)  # (patches, N), NaN where not comparable
             n_counted = counted.sum(axis=0)
             mean = np.where(counted, stacked, 0.0).sum(axis=0) / np.maximum(n_counted, 1)
@@ -210,5 +226,7 @@ def build_stereo_cue(params: StereoCueParams, context) -> StereoConsistencyCue:
     if context.rig is None:
         raise ConfigError("the stereo cue needs a camera rig")
     if context.rig.n_cameras < 2:
-        raise ConfigError("the stereo cue needs two or more cameras; drop it from tracker.cues for one camera")
+        raise ConfigError(
+            "the stereo cue needs two or more cameras; drop it from tracker.cues for one camera"
+        )
     return StereoConsistencyCue(context.rig, params)

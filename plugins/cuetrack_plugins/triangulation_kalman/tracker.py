@@ -62,9 +62,7 @@ class TriangulationKalmanTracker:
     detection was rejected by the innovation gate) and ``mahalanobis2``.
     """
 
-    def __init__(
-        self, rig: Rig, params: TriangulationKalmanParams, skin_model: Any = None
-    ) -> None:
+    def __init__(self, rig: Rig, params: TriangulationKalmanParams, skin_model: Any = None) -> None:
         if rig.n_cameras < 2:
             raise ConfigError(
                 f"tracker 'triangulation_kalman' needs two or more cameras, the rig has {rig.n_cameras}"
@@ -73,7 +71,9 @@ class TriangulationKalmanTracker:
             if getattr(params, key) <= 0:
                 raise ConfigError(f"tracker 'triangulation_kalman': {key} must be > 0")
         if params.centre_std < 0 or params.max_coast_s < 0:
-            raise ConfigError("tracker 'triangulation_kalman': centre_std and max_coast_s must be >= 0")
+            raise ConfigError(
+                "tracker 'triangulation_kalman': centre_std and max_coast_s must be >= 0"
+            )
         self.rig = rig
         self.params = params
         self.search = FaceSearch(FaceSearchConfig.from_params(params), skin_model=skin_model)

@@ -25,14 +25,20 @@ def whole_image_gradient(image: np.ndarray, sigma: float) -> tuple[np.ndarray, n
 
 def disk_image(centre=(70.0, 50.0), radius=20.0, size=(100, 150)) -> np.ndarray:
     image = np.full((*size, 3), 60, np.uint8)
-    cv2.circle(image, (int(centre[0]), int(centre[1])), int(radius), (200, 200, 200), -1, cv2.LINE_AA)
+    cv2.circle(
+        image, (int(centre[0]), int(centre[1])), int(radius), (200, 200, 200), -1, cv2.LINE_AA
+    )
     return image
 
 
-def views_of(centres: np.ndarray, radii: np.ndarray, visible: np.ndarray | None = None) -> ParticleViews:
+def views_of(
+    centres: np.ndarray, radii: np.ndarray, visible: np.ndarray | None = None
+) -> ParticleViews:
     n = centres.shape[0]
     vis = np.ones((1, n), bool) if visible is None else visible
-    return ParticleViews(np.zeros((n, 7)), centres[None].astype(float), radii[None].astype(float), vis)
+    return ParticleViews(
+        np.zeros((n, 7)), centres[None].astype(float), radii[None].astype(float), vis
+    )
 
 
 @pytest.mark.parametrize("sigma", [0.0, 1.0, 2.5])
@@ -88,7 +94,14 @@ def test_a_circle_half_outside_the_image_scores_its_inside_half():
 
 
 @pytest.mark.parametrize(
-    "key, value", [("gain", -1.0), ("samples", 2), ("radius_scale", 0.0), ("edge_scale", 0.0), ("blur_sigma_px", -1.0)]
+    "key, value",
+    [
+        ("gain", -1.0),
+        ("samples", 2),
+        ("radius_scale", 0.0),
+        ("edge_scale", 0.0),
+        ("blur_sigma_px", -1.0),
+    ],
 )
 def test_bad_parameters_name_the_key(key, value):
     params = EdgeCueParams(**{key: value})

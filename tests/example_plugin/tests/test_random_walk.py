@@ -8,7 +8,9 @@ import pytest
 from cuetrack import ConfigError, MotionModel
 from cuetrack.plugin_host.host import PluginHost
 
-random_walk = pytest.importorskip("cuetrack_edge_cue.random_walk", reason="pip install ./tests/example_plugin")
+random_walk = pytest.importorskip(
+    "cuetrack_edge_cue.random_walk", reason="pip install ./tests/example_plugin"
+)
 RandomWalkParams = pytest.importorskip("cuetrack_edge_cue.random_walk_params").RandomWalkParams
 
 

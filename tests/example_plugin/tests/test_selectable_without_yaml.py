@@ -20,7 +20,13 @@ from cuetrack.sim import ensure_sequence
 
 pytest.importorskip("cuetrack_edge_cue", reason="pip install ./tests/example_plugin")
 REPO = Path(__file__).resolve().parents[3]
-NAMES = ("cuetrack_edge_cue", "cuetrack-edge-cue", "EdgeCueParams", "random_walk", "RandomWalkParams")
+NAMES = (
+    "cuetrack_edge_cue",
+    "cuetrack-edge-cue",
+    "EdgeCueParams",
+    "random_walk",
+    "RandomWalkParams",
+)
 
 
 def test_no_yaml_or_source_of_cuetrack_names_the_example():
@@ -29,7 +35,9 @@ def test_no_yaml_or_source_of_cuetrack_names_the_example():
     files.append(REPO / "pyproject.toml")
     for path in files:
         text = path.read_text(encoding="utf-8")
-        hits = [n for n in NAMES if n in text] + (["edge"] if "edge" in text.split() and path.suffix == ".yaml" else [])
+        hits = [n for n in NAMES if n in text] + (
+            ["edge"] if "edge" in text.split() and path.suffix == ".yaml" else []
+        )
         assert not hits, f"{path.relative_to(REPO)} names the example plugin: {hits}"
 
 
@@ -50,7 +58,9 @@ def _track(cfg, sequence: Path) -> np.ndarray:
 def test_edge_cue_and_random_walk_are_selectable_and_change_the_track(tmp_path):
     sequence = ensure_sequence("walk", seed=0, n_frames=10, cache_dir=tmp_path)
     base = _track(_compose(["tracker.n_particles=200"]), sequence)
-    edge = _track(_compose(["tracker.n_particles=200", "tracker.cues=[skin,body,stereo,edge]"]), sequence)
+    edge = _track(
+        _compose(["tracker.n_particles=200", "tracker.cues=[skin,body,stereo,edge]"]), sequence
+    )
     walk = _track(_compose(["tracker.n_particles=200", "tracker.motion=random_walk"]), sequence)
     assert np.isfinite(base).all() and np.isfinite(edge).all() and np.isfinite(walk).all()
     # Same seed, same images: only the added cue (or the motion model) makes the tracks differ.

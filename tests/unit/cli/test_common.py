@@ -75,15 +75,21 @@ def test_config_dir_scenario_simulates(tmp_path, user_conf, flag):
 def test_hydra_searchpath_override_finds_the_user_scenario(tmp_path, user_conf):
     out = tmp_path / "stroll_sequence"
     proc = _run(
-        tmp_path, "cuetrack-simulate", f"hydra.searchpath=[file://{user_conf}]", "scenario=stroll",
-        f"out={out}", *TINY,
+        tmp_path,
+        "cuetrack-simulate",
+        f"hydra.searchpath=[file://{user_conf}]",
+        "scenario=stroll",
+        f"out={out}",
+        *TINY,
     )
     assert proc.returncode == 0, proc.stderr
     assert proc.stdout.startswith("stroll: "), proc.stdout
 
 
 def test_config_dir_sweep_checks_every_job(tmp_path, user_conf):
-    proc = _run(tmp_path, "cuetrack-simulate", "-m", "--config-dir", str(user_conf), "scenario=stroll,strol")
+    proc = _run(
+        tmp_path, "cuetrack-simulate", "-m", "--config-dir", str(user_conf), "scenario=stroll,strol"
+    )
     _one_line_error(proc, "Could not find 'scenario/strol'", "stroll")
 
 
@@ -107,7 +113,8 @@ def test_missing_searchpath_folder_is_one_line(tmp_path, entry):
 def test_config_name_from_the_config_dir_composes(user_conf):
     prepare_plugins()
     (user_conf / "my_simulate.yaml").write_text(
-        "defaults:\n  - simulate\n  - override scenario: stroll\n  - _self_\nwidth: 33\n", encoding="utf-8"
+        "defaults:\n  - simulate\n  - override scenario: stroll\n  - _self_\nwidth: 33\n",
+        encoding="utf-8",
     )
     validate_command_line("simulate", ["-cd", str(user_conf), "-cn", "my_simulate", "height=20"])
     with pytest.raises(CuetrackError, match="widht"):
@@ -115,8 +122,12 @@ def test_config_name_from_the_config_dir_composes(user_conf):
 
 
 def test_uninstalled_launcher_is_one_line(tmp_path):
-    proc = _run(tmp_path, "cuetrack-simulate", "-m", "hydra/launcher=submitit_slurm", "scenario=walk")
-    line = _one_line_error(proc, "hydra/launcher=submitit_slurm", "launcher 'submitit_slurm'", "basic")
+    proc = _run(
+        tmp_path, "cuetrack-simulate", "-m", "hydra/launcher=submitit_slurm", "scenario=walk"
+    )
+    line = _one_line_error(
+        proc, "hydra/launcher=submitit_slurm", "launcher 'submitit_slurm'", "basic"
+    )
     assert "available: " in line
 
 
@@ -128,7 +139,14 @@ def test_installed_launcher_is_accepted(user_conf):
 
 
 @pytest.mark.parametrize(
-    "command", ["cuetrack-import", "cuetrack-track", "cuetrack-plugins", "cuetrack-report", "cuetrack-train-skin"]
+    "command",
+    [
+        "cuetrack-import",
+        "cuetrack-track",
+        "cuetrack-plugins",
+        "cuetrack-report",
+        "cuetrack-train-skin",
+    ],
 )
 def test_help_into_a_closed_pipe_exits_quietly(tmp_path, command):
     # The reader has gone before the command writes (what `| head -1` does, without the race).
@@ -157,6 +175,8 @@ def test_help_into_head_prints_one_line(tmp_path):
 
 def test_eval_sweep_honours_the_config_dir(tmp_path, user_conf):
     """cuetrack-eval's own up-front sweep check composes with the user's folder too."""
-    proc = _run(tmp_path, "cuetrack-eval", "-m", "--config-dir", str(user_conf), "scenario=stroll,strol")
+    proc = _run(
+        tmp_path, "cuetrack-eval", "-m", "--config-dir", str(user_conf), "scenario=stroll,strol"
+    )
     line = _one_line_error(proc, "Could not find 'scenario/strol'")
     assert "scenario/stroll'" not in line, "stroll comes from the user's folder"

@@ -28,7 +28,21 @@ def _uci_file(path, rng, n=400):
 
 def test_uci_training_prints_size_and_accuracy(tmp_path, rng, capsys):
     out = tmp_path / "model.npz"
-    assert main(["--uci", str(_uci_file(tmp_path / "skin.txt", rng)), "--out", str(out), "--bins-h", "15", "--bins-s", "16"]) == 0
+    assert (
+        main(
+            [
+                "--uci",
+                str(_uci_file(tmp_path / "skin.txt", rng)),
+                "--out",
+                str(out),
+                "--bins-h",
+                "15",
+                "--bins-s",
+                "16",
+            ]
+        )
+        == 0
+    )
     text = capsys.readouterr().out
     assert "trained on 400 skin pixels of 800" in text and "held-out accuracy" in text
     accuracy = float(text.split("held-out accuracy ")[1].split()[0])
@@ -76,5 +90,17 @@ def test_missing_mask_names_the_image(tmp_path, capsys):
     (tmp_path / "i").mkdir()
     (tmp_path / "m").mkdir()
     cv2.imwrite(str(tmp_path / "i" / "a.png"), np.zeros((4, 4, 3), np.uint8))
-    assert main(["--images", str(tmp_path / "i"), "--masks", str(tmp_path / "m"), "--out", str(tmp_path / "x.npz")]) == 2
+    assert (
+        main(
+            [
+                "--images",
+                str(tmp_path / "i"),
+                "--masks",
+                str(tmp_path / "m"),
+                "--out",
+                str(tmp_path / "x.npz"),
+            ]
+        )
+        == 2
+    )
     assert "a.png" in capsys.readouterr().err

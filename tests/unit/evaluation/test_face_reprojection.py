@@ -24,7 +24,9 @@ def _views(shared_data, rng):
     cam = Camera(np.array([[500.0, 0, 319.5], [0, 500.0, 239.5], [0, 0, 1]]), np.zeros(5), 640, 480)
     rig = Rig.stereo(cam, cam, np.eye(3), np.array([-0.2, 0.0, 0.0]))
     head, radius = np.array([0.05, 0.0, 1.2]), 0.1
-    views = render_head_views(rig, template, head, radius, [textured_background(480, 640, rng) for _ in range(2)])
+    views = render_head_views(
+        rig, template, head, radius, [textured_background(480, 640, rng) for _ in range(2)]
+    )
     return rig, face_point_of_head(rig, head, radius), radius, tuple(views)
 
 
@@ -32,7 +34,9 @@ def test_a_point_on_the_face_is_near_and_a_point_below_it_is_offset_down(shared_
     rig, face, radius, views = _views(shared_data, rng)
     search = FaceSearch(FaceSearchConfig(use_skin_roi=False))
     below = face + np.array([0.0, 0.5 * radius, 0.0])  # half a head radius lower (y is down)
-    pixels, widths, offsets = nearest_face_distances(rig, np.stack([face, below, [np.nan] * 3]), [views] * 3, search)
+    pixels, widths, offsets = nearest_face_distances(
+        rig, np.stack([face, below, [np.nan] * 3]), [views] * 3, search
+    )
     assert pixels.shape == widths.shape == (2, 3) and offsets.shape == (2, 3, 2)
     assert np.all(widths[:, 0] < 0.1)  # the face point projects onto the box centre
     # 5 cm lower is a quarter of a 20 cm face box, straight down.

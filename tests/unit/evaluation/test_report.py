@@ -228,7 +228,10 @@ def test_visibility_sidecar_and_absence(tmp_path):
 
 def test_metrics_json_is_flat_strict_json(tmp_path):
     path = tmp_path / "metrics.json"
-    write_metrics(path, {"fps": 12.5, "mean_error_cm": float("nan"), "frames": np.int64(3), "ok": np.bool_(True)})
+    write_metrics(
+        path,
+        {"fps": 12.5, "mean_error_cm": float("nan"), "frames": np.int64(3), "ok": np.bool_(True)},
+    )
     text = path.read_text()
     assert "NaN" not in text
     data = json.loads(text)
@@ -245,7 +248,9 @@ def test_metrics_json_is_flat_strict_json(tmp_path):
 
 def test_selected_metrics_by_name_hand_computed():
     registry = default_host().registry
-    metrics = build_metrics(registry, ["position_error", "coverage"], {"position_error": {"cap_cm": 4.0}})
+    metrics = build_metrics(
+        registry, ["position_error", "coverage"], {"position_error": {"cap_cm": 4.0}}
+    )
     est = TRUTH + OFFSETS["alpha"]
     est[5] = np.nan
     truth = TRUTH.copy()
@@ -283,7 +288,11 @@ def test_report_command(sweep, tmp_path):
     assert "jobs: 4 (1 skipped)" in proc.stdout
     text = (out / "report.md").read_text()
     assert "mean error (cm)<br>alpha" in text and "p95" not in text.split("## Table 1")[0]
-    missing = subprocess.run([str(script), str(tmp_path / "nope")], capture_output=True, text=True, timeout=60)
+    missing = subprocess.run(
+        [str(script), str(tmp_path / "nope")], capture_output=True, text=True, timeout=60
+    )
     assert missing.returncode == 2
-    assert missing.stderr.strip().startswith("cuetrack: ") and "run folder not found" in missing.stderr
+    assert (
+        missing.stderr.strip().startswith("cuetrack: ") and "run folder not found" in missing.stderr
+    )
     assert len(missing.stderr.strip().splitlines()) == 1

@@ -163,7 +163,9 @@ def test_factory_builds_from_defaults_and_reports_bad_config():
     params = to_params(ConstantVelocityParams, {"velocity_std": 0.8}, "tracker.motion")
     motion = build_constant_velocity(params, None)
     assert isinstance(motion, ConstantVelocityMotion)
-    assert motion.velocity_std == 0.8 and motion.position_std == ConstantVelocityParams().position_std
+    assert (
+        motion.velocity_std == 0.8 and motion.position_std == ConstantVelocityParams().position_std
+    )
     assert motion.noise_per == "second"
     with pytest.raises(ConfigError, match="noise_per"):
         build_constant_velocity(ConstantVelocityParams(noise_per="minute"), None)

@@ -68,7 +68,9 @@ class StartAt:
 
 def _trajectory(n: int, fps: float):
     t = np.arange(n) / fps
-    truth = np.stack([-0.3 + 0.6 * np.sin(0.8 * t), 0.1 * np.sin(2 * t), 2.5 + 0.7 * np.sin(0.5 * t)], axis=1)
+    truth = np.stack(
+        [-0.3 + 0.6 * np.sin(0.8 * t), 0.1 * np.sin(2 * t), 2.5 + 0.7 * np.sin(0.5 * t)], axis=1
+    )
     return t, truth
 
 
@@ -135,7 +137,9 @@ def test_loss_after_a_long_bad_stretch_then_detection_again(rng):
     tracker.cues[0].observed = observed
     states = []
     for i, ti in enumerate(t):
-        states.append(tracker.step(Frame(i, float(ti), (np.zeros((480, 640, 3), np.uint8),) * 2)).state)
+        states.append(
+            tracker.step(Frame(i, float(ti), (np.zeros((480, 640, 3), np.uint8),) * 2)).state
+        )
     assert "lost" in states[20:40]
     first_lost = states.index("lost")
     assert states[first_lost + 1] in ("tracking", "detecting")
@@ -160,7 +164,11 @@ class FindsFrom:
         if frame.index < self.first and frame.index > 0:
             return None
         pos = self.truth[frame.index] + rng.normal(0, 0.02, (n, 3))
-        return Initialisation(make_states(pos, None, 0.1), np.zeros(n), TargetInfo(self.truth[frame.index], 0.1, [None, None]))
+        return Initialisation(
+            make_states(pos, None, 0.1),
+            np.zeros(n),
+            TargetInfo(self.truth[frame.index], 0.1, [None, None]),
+        )
 
 
 def test_low_evidence_is_flagged_and_the_detector_restarts_the_track(rng):
@@ -171,7 +179,9 @@ def test_low_evidence_is_flagged_and_the_detector_restarts_the_track(rng):
     tracker.loss_time_s = 10.0  # not lost: the detector, not the loss timer, ends the bad stretch
     tracker.loss_drop = 100.0  # this cue is sharp (2 px): its log evidence swings by tens
     centres, _, _ = rig.project(truth, np.full(len(truth), 0.1))
-    observed = {i: centres[:, i] + (np.array([150.0, 0.0]) if 20 <= i < 45 else 0.0) for i in range(len(t))}
+    observed = {
+        i: centres[:, i] + (np.array([150.0, 0.0]) if 20 <= i < 45 else 0.0) for i in range(len(t))
+    }
     tracker.cues[0].observed = observed
     est = []
     for i, ti in enumerate(t):
@@ -197,13 +207,18 @@ def test_a_target_leaving_every_view_is_lost_after_out_of_view_time(rng):
     tracker.loss_time_s = 3.0  # long: only the out-of-view rule can end the track early
     tracker.out_of_view_time_s = 0.4
     tracker.verify_drop = -1.0  # StartAt would "find" the person at the start point: not here
-    tracker.velocity_decay_s = 0.0  # keep walking in the prediction (the default decay parks it at the edge)
+    tracker.velocity_decay_s = (
+        0.0  # keep walking in the prediction (the default decay parks it at the edge)
+    )
     centres, _, visible = rig.project(truth, np.full(n, 0.1))
     # The target's true projection, also once it is beyond the image edge. As with the image cues,
     # an unseen particle scores the worst value an in-view one can get (the floor): nothing holds
     # the cloud at the image border, the motion model carries it out.
     tracker.cues[0] = FlooredPixelCue({i: centres[:, i] for i in range(n)}, sigma_px=6.0)
-    states = [tracker.step(Frame(i, float(ti), (np.zeros((480, 640, 3), np.uint8),) * 2)).state for i, ti in enumerate(t)]
+    states = [
+        tracker.step(Frame(i, float(ti), (np.zeros((480, 640, 3), np.uint8),) * 2)).state
+        for i, ti in enumerate(t)
+    ]
     gone = int(np.flatnonzero(~visible.all(axis=0))[0])
     assert all(s == "tracking" for s in states[:gone])
     lost_at = states.index("lost")
@@ -241,11 +256,17 @@ class CandidatesOnly:
     """Finds the face on frame 0 only; later offers unconfirmed candidates: a decoy and the truth."""
 
     def __init__(self, truth, decoy, offer_truth=True):
-        self.truth, self.decoy, self.offer_truth = truth, np.asarray(decoy, dtype=float), offer_truth
+        self.truth, self.decoy, self.offer_truth = (
+            truth,
+            np.asarray(decoy, dtype=float),
+            offer_truth,
+        )
 
     def _cloud(self, centre, n, rng):
         pos = centre + rng.normal(0, 0.05, (n, 3))
-        return Initialisation(make_states(pos, None, 0.1), np.zeros(n), TargetInfo(centre, 0.1, [None, None]))
+        return Initialisation(
+            make_states(pos, None, 0.1), np.zeros(n), TargetInfo(centre, 0.1, [None, None])
+        )
 
     def initialise(self, frame, n, rng):
         return self._cloud(self.truth[0], n, rng) if frame.index == 0 else None
@@ -270,8 +291,16 @@ def _leave_and_return(offer_truth: bool, reacquire: bool = True):
     tracker.verify_drop = -1.0
     centres, _, visible = rig.project(truth, np.full(n, 0.1))
     tracker.cues[0] = FlooredPixelCue({i: centres[:, i] for i in range(n)}, sigma_px=6.0)
-    est = [tracker.step(Frame(i, float(ti), (np.zeros((480, 640, 3), np.uint8),) * 2)) for i, ti in enumerate(t)]
-    errors = np.array([np.linalg.norm(e.position - g) if e.position is not None else np.nan for e, g in zip(est, truth)])
+    est = [
+        tracker.step(Frame(i, float(ti), (np.zeros((480, 640, 3), np.uint8),) * 2))
+        for i, ti in enumerate(t)
+    ]
+    errors = np.array(
+        [
+            np.linalg.norm(e.position - g) if e.position is not None else np.nan
+            for e, g in zip(est, truth)
+        ]
+    )
     return [e.state for e in est], errors, visible.all(axis=0)
 
 
@@ -309,10 +338,18 @@ def _refined_run(cues, refine_cues, layers, seed, rng_seed=5):
         refine_layers=layers,
     )
     centres, _, _ = rig.project(truth, np.full(len(truth), 0.1))
-    observed = {i: centres[:, i] + np.random.default_rng(rng_seed + i).normal(0, 0.3, (2, 2)) for i in range(len(t))}
+    observed = {
+        i: centres[:, i] + np.random.default_rng(rng_seed + i).normal(0, 0.3, (2, 2))
+        for i in range(len(t))
+    }
     for cue in [*cues, *refine_cues]:
         cue.observed = observed
-    est = np.array([tracker.step(Frame(i, float(ti), (np.zeros((480, 640, 3), np.uint8),) * 2)).position for i, ti in enumerate(t)])
+    est = np.array(
+        [
+            tracker.step(Frame(i, float(ti), (np.zeros((480, 640, 3), np.uint8),) * 2)).position
+            for i, ti in enumerate(t)
+        ]
+    )
     return np.linalg.norm(est - truth, axis=1), est
 
 
@@ -324,8 +361,15 @@ def test_annealed_refinement_follows_a_sharp_cue_that_one_layer_cannot():
     together, _ = _refined_run([PixelCue({}, broad), PixelCue({}, sharp)], [], 1, seed=3)
     layered, _ = _refined_run([PixelCue({}, broad)], [PixelCue({}, sharp)], 3, seed=3)
     one_layer, _ = _refined_run([PixelCue({}, broad)], [PixelCue({}, sharp)], 1, seed=3)
-    means = {k: float(np.mean(v)) for k, v in
-             {"broad": only_broad, "together": together, "layered": layered, "one_layer": one_layer}.items()}
+    means = {
+        k: float(np.mean(v))
+        for k, v in {
+            "broad": only_broad,
+            "together": together,
+            "layered": layered,
+            "one_layer": one_layer,
+        }.items()
+    }
     assert means["layered"] < 0.5 * means["broad"], means
     assert means["layered"] < 0.7 * means["together"], means
     assert means["layered"] < means["one_layer"], means
@@ -339,13 +383,25 @@ def test_refinement_is_seed_deterministic():
     assert not np.array_equal(a, c)
 
 
-@pytest.mark.parametrize(("key", "value"), [("refine_layers", 0), ("refine_layers", 1.5), ("refine_jitter_m", -0.01), ("refine_velocity_gain", 2.0)])
+@pytest.mark.parametrize(
+    ("key", "value"),
+    [
+        ("refine_layers", 0),
+        ("refine_layers", 1.5),
+        ("refine_jitter_m", -0.01),
+        ("refine_velocity_gain", 2.0),
+    ],
+)
 def test_bad_refinement_settings_are_config_errors(key, value):
     from cuetrack.errors import ConfigError
 
     with pytest.raises(ConfigError, match=f"tracker.{key}"):
         ParticleFilterTracker(
-            rig=_rig(), motion=ConstantVelocityMotion(0.05, 0.3, 0.0, 0.05, 0.2), cues=[PixelCue({})],
-            initialiser=StartAt(np.zeros(3)), resampler=RESAMPLERS["systematic"], rng=np.random.default_rng(0),
+            rig=_rig(),
+            motion=ConstantVelocityMotion(0.05, 0.3, 0.0, 0.05, 0.2),
+            cues=[PixelCue({})],
+            initialiser=StartAt(np.zeros(3)),
+            resampler=RESAMPLERS["systematic"],
+            rng=np.random.default_rng(0),
             **{key: value},
         )

@@ -12,10 +12,30 @@ from cuetrack.geometry import Camera
 from cuetrack.geometry.camera import MIN_DEPTH
 
 # Webcam-like calibrations: caliscope's camera 0 (strong barrel) and camera 2 (mixed signs).
-CALISCOPE_K0 = [[903.550124089999, 0.0, 618.3086297620227], [0.0, 907.8788668762852, 394.213230569746], [0.0, 0.0, 1.0]]
-CALISCOPE_D0 = [-0.3320992998866297, 0.04641968621160267, -0.004295771569519648, 0.004113240100199701, 0.0665682301495769]
-CALISCOPE_K2 = [[650.801908585405, 0.0, 647.3391995946636], [0.0, 654.4652152401134, 392.19105369229516], [0.0, 0.0, 1.0]]
-CALISCOPE_D2 = [0.18039827881295703, -0.25603810782846814, 0.003209768150056599, 0.0022377311012611876, 0.12402327219756225]
+CALISCOPE_K0 = [
+    [903.550124089999, 0.0, 618.3086297620227],
+    [0.0, 907.8788668762852, 394.213230569746],
+    [0.0, 0.0, 1.0],
+]
+CALISCOPE_D0 = [
+    -0.3320992998866297,
+    0.04641968621160267,
+    -0.004295771569519648,
+    0.004113240100199701,
+    0.0665682301495769,
+]
+CALISCOPE_K2 = [
+    [650.801908585405, 0.0, 647.3391995946636],
+    [0.0, 654.4652152401134, 392.19105369229516],
+    [0.0, 0.0, 1.0],
+]
+CALISCOPE_D2 = [
+    0.18039827881295703,
+    -0.25603810782846814,
+    0.003209768150056599,
+    0.0022377311012611876,
+    0.12402327219756225,
+]
 
 FAST = settings(max_examples=60, deadline=None)
 
@@ -37,7 +57,9 @@ def pinhole(fx, fy, cx, cy, points):
     z=st.floats(0.05, 20),
     n_coefficients=st.sampled_from([0, 4, 5, 8]),
 )
-def test_projection_without_distortion_is_the_pinhole_formula(fx, aspect, cx, cy, x, y, z, n_coefficients):
+def test_projection_without_distortion_is_the_pinhole_formula(
+    fx, aspect, cx, cy, x, y, z, n_coefficients
+):
     fy = fx * aspect
     K = [[fx, 0, cx], [0, fy, cy], [0, 0, 1]]
     cam = Camera(K, np.zeros(n_coefficients), 1280, 720)
@@ -168,4 +190,6 @@ def test_tilted_sensor_uses_opencv(rng):
     K = np.array([[600.0, 0.0, 320.0], [0.0, 600.0, 240.0], [0.0, 0.0, 1.0]])
     points = np.column_stack([rng.uniform(-0.3, 0.3, (50, 2)), rng.uniform(1.0, 3.0, 50)])
     uv, _ = Camera(K, D, 640, 480).project(points)
-    np.testing.assert_array_equal(uv, cv2.projectPoints(points, np.zeros(3), np.zeros(3), K, D)[0].reshape(-1, 2))
+    np.testing.assert_array_equal(
+        uv, cv2.projectPoints(points, np.zeros(3), np.zeros(3), K, D)[0].reshape(-1, 2)
+    )

@@ -26,7 +26,9 @@ def test_radii_project_as_f_r_over_z(caliscope_rig, rng):
     points = rng.uniform([-0.3, -0.3, 0.6], [0.3, 0.3, 1.5], size=(200, 3))
     radii = rng.uniform(0.05, 0.15, size=200)
     centres, image_radii, visible = rig.project(points, radii)
-    assert centres.shape == (3, 200, 2) and image_radii.shape == (3, 200) and visible.shape == (3, 200)
+    assert (
+        centres.shape == (3, 200, 2) and image_radii.shape == (3, 200) and visible.shape == (3, 200)
+    )
     for c, cam in enumerate(rig.cameras):
         z = (points @ rig.R[c].T + rig.T[c])[:, 2]
         front = z > 0
@@ -56,8 +58,11 @@ def test_points_behind_every_camera_are_invisible_without_warnings(caliscope_rig
 )
 def test_subset_re_references_without_changing_projections(rvecs, tvecs, order):
     cams = tuple(caliscope_camera(i) for i in range(3))
-    rig = Rig(cams, np.stack([np.eye(3)] + [rotation(r) for r in rvecs[1:]]),
-              np.stack([np.zeros(3)] + [np.asarray(t) for t in tvecs[1:]]))
+    rig = Rig(
+        cams,
+        np.stack([np.eye(3)] + [rotation(r) for r in rvecs[1:]]),
+        np.stack([np.zeros(3)] + [np.asarray(t) for t in tvecs[1:]]),
+    )
     points = np.array([[0.1, -0.2, 1.5], [0.0, 0.0, 1.0], [-0.3, 0.1, 2.0]])
     sub = rig.subset(order)
     # The same physical points in the new reference frame (camera order[0]'s coordinates).
@@ -70,7 +75,9 @@ def test_subset_re_references_without_changing_projections(rvecs, tvecs, order):
     np.testing.assert_array_equal(sub.R[0], np.eye(3))
     np.testing.assert_array_equal(sub.T[0], np.zeros(3))
     for k, c in enumerate(order):
-        np.testing.assert_allclose(sub.camera_centre(k), rig.to_camera(rig.camera_centre(c)[None], order[0])[0], atol=1e-12)
+        np.testing.assert_allclose(
+            sub.camera_centre(k), rig.to_camera(rig.camera_centre(c)[None], order[0])[0], atol=1e-12
+        )
 
 
 @FAST
@@ -87,7 +94,9 @@ def test_camera_centre_maps_to_the_origin(rvec, tvec):
     np.testing.assert_allclose(ahead, [0.0, 0.0, 2.0], atol=1e-9)
     np.testing.assert_allclose(rig.optical_axis(0), [0.0, 0.0, 1.0])
     # A step along the image-down axis moves straight down in that camera (camera y only).
-    below = rig.to_camera((centre + 2.0 * rig.optical_axis(1) + 0.5 * rig.image_down(1))[None], 1)[0]
+    below = rig.to_camera((centre + 2.0 * rig.optical_axis(1) + 0.5 * rig.image_down(1))[None], 1)[
+        0
+    ]
     np.testing.assert_allclose(below, [0.0, 0.5, 2.0], atol=1e-9)
 
 

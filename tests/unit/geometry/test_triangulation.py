@@ -148,7 +148,9 @@ def test_two_view_rays_give_the_midpoint_of_the_closest_points(parallel_rig, rng
 )
 def test_random_rigs_round_trip(rvec, baseline, point):
     """Any convergent or parallel two-camera rig gives the point back through both methods."""
-    cam = Camera([[800, 0, 640], [0, 800, 360], [0, 0, 1]], [-0.2, 0.05, 0.001, 0.001, 0.0], 1280, 720)
+    cam = Camera(
+        [[800, 0, 640], [0, 800, 360], [0, 0, 1]], [-0.2, 0.05, 0.001, 0.001, 0.0], 1280, 720
+    )
     R = cv2.Rodrigues(np.asarray(rvec))[0]
     # The second camera sits at x = baseline, looking at the point through rotation R.
     T = -R @ np.array([baseline, 0.0, 0.0])
@@ -163,7 +165,9 @@ def test_random_rigs_round_trip(rvec, baseline, point):
 # --- pixel noise: first-order error propagation -------------------------------------------------
 
 
-def triangulation_jacobian(method: Callable, rig: Rig, pixels: np.ndarray, h: float = 1e-3) -> np.ndarray:
+def triangulation_jacobian(
+    method: Callable, rig: Rig, pixels: np.ndarray, h: float = 1e-3
+) -> np.ndarray:
     """``(N, 3, 2C)`` central-difference Jacobian of ``method`` with respect to every pixel coordinate.
 
     The loop is over the 2C coordinates; each evaluation is vectorised over all points.
@@ -174,7 +178,9 @@ def triangulation_jacobian(method: Callable, rig: Rig, pixels: np.ndarray, h: fl
         for k in range(2):
             step = np.zeros_like(pixels)
             step[c, :, k] = h
-            jac[:, :, 2 * c + k] = (method(rig, pixels + step) - method(rig, pixels - step)) / (2 * h)
+            jac[:, :, 2 * c + k] = (method(rig, pixels + step) - method(rig, pixels - step)) / (
+                2 * h
+            )
     return jac
 
 
@@ -185,7 +191,9 @@ def projection_jacobian(rig: Rig, points: np.ndarray, h: float = 1e-6) -> np.nda
     for i in range(3):
         step = np.zeros(3)
         step[i] = h
-        diff = (rig.project(points + step)[0] - rig.project(points - step)[0]) / (2 * h)  # (C, N, 2)
+        diff = (rig.project(points + step)[0] - rig.project(points - step)[0]) / (
+            2 * h
+        )  # (C, N, 2)
         jac[:, :, i] = diff.transpose(1, 0, 2).reshape(N, 2 * C)
     return jac
 

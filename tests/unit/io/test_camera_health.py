@@ -66,7 +66,9 @@ def test_frozen_camera_is_an_exact_repeat_while_the_other_camera_moves_on(rng):
     still = noisy(rng)
     pairs = [(noisy(rng), noisy(rng)), (noisy(rng), still), (noisy(rng), still.copy()),
              (noisy(rng), still.copy()), (noisy(rng), noisy(rng))]  # fmt: skip
-    with pytest.warns(CameraFaultWarning, match=r"camera 1: frozen images from frame 2 \(t=0.20 s\)"):
+    with pytest.warns(
+        CameraFaultWarning, match=r"camera 1: frozen images from frame 2 \(t=0.20 s\)"
+    ):
         checked = [health.check(f) for f in frames_of(pairs)]
     assert [f.images[1] is None for f in checked] == [False, False, True, True, False]
     assert health.counts == {(1, "frozen"): 2}
@@ -112,7 +114,9 @@ def test_thresholds_are_configurable(rng):
     dim = np.clip(rng.normal(20, 3, SIZE), 0, 255).astype(np.uint8)  # brightest pixel ~ 32
     assert CameraHealth().check(Frame(0, 0.0, (dim, noisy(rng)))).images[0] is dim
     with pytest.warns(CameraFaultWarning, match="camera 0: black"):
-        checked = CameraHealth(CameraHealthConfig(black_max=60)).check(Frame(0, 0.0, (dim, noisy(rng))))
+        checked = CameraHealth(CameraHealthConfig(black_max=60)).check(
+            Frame(0, 0.0, (dim, noisy(rng)))
+        )
     assert checked.images[0] is None
 
 

@@ -19,7 +19,9 @@ def _plugin(name: str, component: str, kind_hook: str = "cuetrack_register_cues"
         gain: float = 1.0
 
     def register_hook(register):
-        register(component, lambda params, ctx: params, schema=Params, summary=f"{component} from {name}")
+        register(
+            component, lambda params, ctx: params, schema=Params, summary=f"{component} from {name}"
+        )
 
     setattr(module, kind_hook, hookimpl(register_hook))
     module.__file__ = f"<{name}>"

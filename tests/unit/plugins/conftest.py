@@ -30,5 +30,3 @@ def face_template(shared_data) -> FaceTemplate:
 def poster_template(shared_data) -> FaceTemplate:
     photo = cv2.imread(str(shared_data / "faces" / "astronaut.png"))
     return FaceTemplate.from_photo(photo, FaceDetector().detect(photo)[0], context=0.4)
-
-

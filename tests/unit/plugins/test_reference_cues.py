@@ -71,7 +71,19 @@ def build(name, rig, params=None):
 
 def target_of(rig, head, radius):
     centres, radii, _ = rig.project(head[None, :], np.array([radius]))
-    boxes = [np.array([centres[c, 0, 0] - radii[c, 0], centres[c, 0, 1] - radii[c, 0], 2 * radii[c, 0], 2 * radii[c, 0]]).round().astype(int) for c in range(rig.n_cameras)]
+    boxes = [
+        np.array(
+            [
+                centres[c, 0, 0] - radii[c, 0],
+                centres[c, 0, 1] - radii[c, 0],
+                2 * radii[c, 0],
+                2 * radii[c, 0],
+            ]
+        )
+        .round()
+        .astype(int)
+        for c in range(rig.n_cameras)
+    ]
     return TargetInfo(position=head.copy(), radius=radius, face_boxes=boxes)
 
 
@@ -107,10 +119,14 @@ def test_reference_histogram_is_eq_12_of_the_production_bins(scene):
     hsv = cv2.cvtColor(images[0], cv2.COLOR_BGR2HSV)
     cue = build("body", rig)
     centres, radii, _ = rig.project(head[None, :], np.array([radius]))
-    counts = load_reference().torso_histogram(hsv, centres[0, 0, 0], centres[0, 0, 1], radii[0, 0], cue)
+    counts = load_reference().torso_histogram(
+        hsv, centres[0, 0, 0], centres[0, 0, 1], radii[0, 0], cue
+    )
     hist, valid = cue.histograms(Frame(0, 0.0, images), 0, centres[0], radii[0])
     assert valid[0]
-    np.testing.assert_allclose(counts.astype(np.float64) / counts.sum(), hist[0], rtol=0, atol=1e-12)
+    np.testing.assert_allclose(
+        counts.astype(np.float64) / counts.sum(), hist[0], rtol=0, atol=1e-12
+    )
 
 
 @pytest.mark.parametrize("name", ["skin", "body", "stereo"])
@@ -133,7 +149,11 @@ def test_results_do_not_depend_on_the_converted_region(scene, kernel_path, name,
     monkeypatch.setattr(kernels, "patch_box", lambda uv0, axes, offsets, w, h: (0, h, 0, w))
     expected = cue.log_likelihood(project_particles(rig, states, full), full)
     np.testing.assert_array_equal(got, expected)
-    assert frame_bins_lazy(restricted, 0, binning).box != (0, images[0].shape[0], 0, images[0].shape[1]) or name == "stereo"
+    assert (
+        frame_bins_lazy(restricted, 0, binning).box
+        != (0, images[0].shape[0], 0, images[0].shape[1])
+        or name == "stereo"
+    )
 
 
 @pytest.mark.parametrize("surface", ["plane", "sphere"])

@@ -16,7 +16,14 @@ from cuetrack.sim.scene import Scene
 from cuetrack.sim.schema import SimulateConfig, store_schemas
 
 SCENARIOS = [
-    "walk", "occlusion", "turn_away", "lighting", "distractor", "fast", "crouch", "leave_return",
+    "walk",
+    "occlusion",
+    "turn_away",
+    "lighting",
+    "distractor",
+    "fast",
+    "crouch",
+    "leave_return",
 ]
 
 
@@ -92,8 +99,11 @@ def test_bad_scenario_contents_name_the_key(tmp_path):
 
 
 def test_head_outside_both_views_for_the_whole_scene_is_an_error():
-    away = {"name": "away", "person": {"keyframes": [{"t": 0, "x": 25.0, "z": 2.0}]},
-            "room": {"width": 60}}
+    away = {
+        "name": "away",
+        "person": {"keyframes": [{"t": 0, "x": 25.0, "z": 2.0}]},
+        "room": {"width": 60},
+    }
     with pytest.raises(ConfigError, match="outside both camera views in all"):
         SimulatedSource(away, width=64, height=48)
 
@@ -124,6 +134,8 @@ def test_camera_faults_are_part_of_the_cache_key():
 def test_camera_fault_scenario_has_each_fault_kind_once():
     cfg = compose_config("camera_fault")
     assert [(f.camera, f.kind) for f in cfg.scenario.faults] == [
-        (1, "black"), (1, "frozen"), (1, "missing")
+        (1, "black"),
+        (1, "frozen"),
+        (1, "missing"),
     ]
     assert all(f.t1 - f.t0 < 1.5 for f in cfg.scenario.faults)  # shorter than the PF's loss time

@@ -14,7 +14,14 @@ from cuetrack.sim import SimulatedSource, compose_config, face_mask, head_mask, 
 from cuetrack.sim.labels import Label, Part, person_label
 
 SCENARIOS = [
-    "walk", "occlusion", "turn_away", "lighting", "distractor", "fast", "crouch", "leave_return",
+    "walk",
+    "occlusion",
+    "turn_away",
+    "lighting",
+    "distractor",
+    "fast",
+    "crouch",
+    "leave_return",
 ]
 SMALL = {"width": 320, "height": 240}
 
@@ -58,14 +65,20 @@ def test_folder_passes_check_and_truth_lands_on_the_head(name, tmp_path):
 
 def test_same_seed_same_bytes_other_seed_other_bytes(tmp_path):
     def files(folder):
-        return {p.relative_to(folder): p.read_bytes() for p in sorted(folder.rglob("*")) if p.is_file()}
+        return {
+            p.relative_to(folder): p.read_bytes() for p in sorted(folder.rglob("*")) if p.is_file()
+        }
 
     kw = {"n_frames": 3, "width": 96, "height": 72}
     a = files(render_sequence(compose_config("distractor", seed=5, **kw), tmp_path / "a"))
     b = files(render_sequence(compose_config("distractor", seed=5, **kw), tmp_path / "b"))
     c = files(render_sequence(compose_config("distractor", seed=6, **kw), tmp_path / "c"))
     assert a == b
-    assert a.keys() == c.keys() and a[next(k for k in a if k.suffix == ".png")] != c[next(k for k in c if k.suffix == ".png")]
+    assert (
+        a.keys() == c.keys()
+        and a[next(k for k in a if k.suffix == ".png")]
+        != c[next(k for k in c if k.suffix == ".png")]
+    )
 
 
 def _haar():
@@ -93,8 +106,9 @@ def test_haar_finds_the_face_from_1_5_to_3_5_m():
     distance)."""
     detect = _haar()
     keys = [{"t": float(i), "x": 0.1, "y": 1.65, "z": z} for i, z in enumerate((1.5, 2.5, 3.5))]
-    source = SimulatedSource({"name": "distances", "duration": 3, "person": {"keyframes": keys}},
-                             fps=1.0, n_frames=3)
+    source = SimulatedSource(
+        {"name": "distances", "duration": 3, "person": {"keyframes": keys}}, fps=1.0, n_frames=3
+    )
     for k in range(3):
         rendered = source.render(k)
         found = [len(detect(image)) for image in rendered.images]
@@ -159,7 +173,9 @@ def test_motion_ranges_of_walk_fast_and_crouch():
     speed = np.hypot(v[:, 0], v[:, 2])
     assert speed.max() >= 1.5
     # Sudden direction changes: the velocity turns by more than 90 degrees within 0.1 s.
-    cos = np.einsum("ij,ij->i", v[:-2], v[2:]) / (np.linalg.norm(v[:-2], axis=1) * np.linalg.norm(v[2:], axis=1) + 1e-9)
+    cos = np.einsum("ij,ij->i", v[:-2], v[2:]) / (
+        np.linalg.norm(v[:-2], axis=1) * np.linalg.norm(v[2:], axis=1) + 1e-9
+    )
     assert np.count_nonzero((cos < 0) & (speed[:-2] > 1.0)) >= 3
     crouch = truth("crouch")
     assert np.ptp(crouch[:, 1]) > 0.5  # y is down in camera coordinates: the head drops 0.6 m

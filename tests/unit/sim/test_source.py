@@ -28,7 +28,9 @@ def test_source_yields_frames_with_timestamps_and_truth():
     assert [f.index for f in frames] == [0, 1, 2, 3]
     assert all(isinstance(f, Frame) for f in frames)
     assert [f.timestamp for f in frames] == pytest.approx([0.0, 0.1, 0.2, 0.3])
-    assert all(img.shape == (72, 96, 3) and img.dtype == np.uint8 for f in frames for img in f.images)
+    assert all(
+        img.shape == (72, 96, 3) and img.dtype == np.uint8 for f in frames for img in f.images
+    )
     truth = source.truth_at(2)
     assert truth.shape == (4,) and truth[3] == pytest.approx(0.1) and 1.5 < truth[2] < 4
     assert source.truth_at(4) is None and source.truth_at(-1) is None
@@ -72,8 +74,12 @@ def test_faults_black_frozen_missing():
         {"camera": 1, "kind": "frozen", "t0": 0.3, "t1": 0.6},
         {"camera": 1, "kind": "missing", "t0": 0.6, "t1": 0.8},
     ]
-    scenario = {"name": "faulty", "duration": 1.0, "faults": faults,
-                "person": {"keyframes": [{"t": 0, "x": -0.3, "z": 2}, {"t": 1, "x": 0.5, "z": 2.5}]}}
+    scenario = {
+        "name": "faulty",
+        "duration": 1.0,
+        "faults": faults,
+        "person": {"keyframes": [{"t": 0, "x": -0.3, "z": 2}, {"t": 1, "x": 0.5, "z": 2.5}]},
+    }
     source = SimulatedSource(scenario, fps=10.0, **TINY)
     frames = list(source)
     assert frames[1].images[0].any() and frames[4].images[0].any()
@@ -87,8 +93,11 @@ def test_faults_black_frozen_missing():
 def test_render_sequence_writes_missing_frames_as_unreadable_files(tmp_path):
     from cuetrack.sim import compose_config, render_sequence
 
-    scenario = {"name": "drop", "duration": 0.5,
-                "faults": [{"camera": 1, "kind": "missing", "t0": 0.1, "t1": 0.2}]}
+    scenario = {
+        "name": "drop",
+        "duration": 0.5,
+        "faults": [{"camera": 1, "kind": "missing", "t0": 0.1, "t1": 0.2}],
+    }
     out = render_sequence(compose_config(scenario, fps=10.0, **TINY), tmp_path / "seq")
     assert (out / "right" / "000001.png").stat().st_size == 0
     with pytest.warns(UserWarning, match="000001.png"):
@@ -104,9 +113,13 @@ def test_ensure_sequence_renders_once_and_keys_on_the_config(tmp_path):
     stamp = (first / "left" / "000000.png").stat().st_mtime_ns
     again = ensure_sequence("walk", seed=1, n_frames=2, cache_dir=tmp_path, **TINY)
     assert again == first and (again / "left" / "000000.png").stat().st_mtime_ns == stamp
-    other = ensure_sequence("walk", seed=1, n_frames=2, cache_dir=tmp_path, noise={"std": 0.0}, **TINY)
+    other = ensure_sequence(
+        "walk", seed=1, n_frames=2, cache_dir=tmp_path, noise={"std": 0.0}, **TINY
+    )
     assert other != first and other.parent == first.parent
-    assert sorted(p.name for p in tmp_path.iterdir()) == sorted([first.name, other.name])  # no temp left
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted(
+        [first.name, other.name]
+    )  # no temp left
 
 
 def test_ensure_sequence_default_cache_dir_from_environment(tmp_path, monkeypatch):
@@ -120,13 +133,15 @@ def _simulate(args, tmp_path):
     if not exe.exists():
         pytest.skip("cuetrack-simulate is not installed in this environment")
     env = {**os.environ, "CUETRACK_RUNS_DIR": str(tmp_path / "runs")}
-    return subprocess.run([str(exe), *args], capture_output=True, text=True, env=env, cwd=tmp_path,
-                          timeout=300)
+    return subprocess.run(
+        [str(exe), *args], capture_output=True, text=True, env=env, cwd=tmp_path, timeout=300
+    )
 
 
 def test_cli_writes_a_sequence(tmp_path):
-    done = _simulate(["scenario=turn_away", "out=seq", "n_frames=2", "width=96", "height=72",
-                      "seed=4"], tmp_path)
+    done = _simulate(
+        ["scenario=turn_away", "out=seq", "n_frames=2", "width=96", "height=72", "seed=4"], tmp_path
+    )
     assert done.returncode == 0, done.stderr
     assert "turn_away: 2 frames, 96x72 @ 15 fps, seed 4" in done.stdout
     check_sequence(tmp_path / "seq")
@@ -137,11 +152,16 @@ def test_cli_writes_a_sequence(tmp_path):
 @pytest.mark.parametrize(
     ("args", "message"),
     [
-        (["scenario=nope"], "cuetrack: config: In 'simulate': Could not find 'scenario/nope' "
-         "Available options in 'scenario': camera_fault, crouch, distractor"),
+        (
+            ["scenario=nope"],
+            "cuetrack: config: In 'simulate': Could not find 'scenario/nope' "
+            "Available options in 'scenario': camera_fault, crouch, distractor",
+        ),
         (["fps=-5"], "cuetrack: config 'fps': must be positive, got -5.0"),
-        (["scenario.person.keyframes=[{t:0,x:30,z:2}]", "scenario.room.width=80"],
-         "cuetrack: config 'scenario.person.keyframes': the head is outside both camera views"),
+        (
+            ["scenario.person.keyframes=[{t:0,x:30,z:2}]", "scenario.room.width=80"],
+            "cuetrack: config 'scenario.person.keyframes': the head is outside both camera views",
+        ),
     ],
 )
 def test_cli_bad_config_is_one_line_and_exit_2(tmp_path, args, message):

@@ -46,7 +46,9 @@ def _rays(origin, targets):
 
 
 def test_ellipsoid_hit_distance_and_normal():
-    prim = Primitive("ellipsoid", np.array([0.0, 0.0, 5.0]), np.eye(3), np.array([1.0, 2.0, 0.5]), None, 1)
+    prim = Primitive(
+        "ellipsoid", np.array([0.0, 0.0, 5.0]), np.eye(3), np.array([1.0, 2.0, 0.5]), None, 1
+    )
     origin = np.zeros(3)
     dirs = _rays(origin, [[0, 0, 5], [0, 1.9, 5], [1.2, 0, 5]])
     t, rays = intersect(prim, origin, dirs)
@@ -58,8 +60,9 @@ def test_ellipsoid_hit_distance_and_normal():
 
 def test_capsule_cylinder_and_caps():
     # Vertical capsule (local y = scene y) from y = -1 to y = 1 with radius 0.2, at z = 3.
-    prim = segment_capsule(np.array([0, -1.0, 3]), np.array([0, 1.0, 3]), 0.2, None, 1,
-                           right=np.array([1.0, 0, 0]))
+    prim = segment_capsule(
+        np.array([0, -1.0, 3]), np.array([0, 1.0, 3]), 0.2, None, 1, right=np.array([1.0, 0, 0])
+    )
     origin = np.zeros(3)
     dirs = np.array([[0, 0, 1], [0, 0, 1], [0, 0, 1]], np.float32)
     origins = [np.array([0.0, 0.5, 0]), np.array([0.0, 1.1, 0]), np.array([0.0, 1.25, 0])]
@@ -92,7 +95,9 @@ def test_frame_axes_is_a_rotation():
     assert np.linalg.det(axes) == pytest.approx(1.0)
 
 
-def test_shipped_face_asset_is_the_documented_crop_of_the_public_domain_photo(shared_data, tmp_path):
+def test_shipped_face_asset_is_the_documented_crop_of_the_public_domain_photo(
+    shared_data, tmp_path
+):
     import cv2
 
     from cuetrack.sim.textures import _asset_path, make_face_asset

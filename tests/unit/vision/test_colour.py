@@ -23,7 +23,9 @@ from cuetrack.vision.colour import (
 )
 
 
-def reference_bin(h: int, s: int, v: int, n_h: int, n_s: int, n_v: int, s_min: float, v_min: float) -> int:
+def reference_bin(
+    h: int, s: int, v: int, n_h: int, n_s: int, n_v: int, s_min: float, v_min: float
+) -> int:
     """Eq. 12 for one pixel, written out plainly."""
     if s > s_min * 255 and v > v_min * 255:
         return (h * n_h // 180) * n_s + s * n_s // 256
@@ -44,13 +46,21 @@ def edge_hsv(rng: np.random.Generator) -> np.ndarray:
     sats = np.array([0, 25, 26, 27, 127, 128, 254, 255])  # 0.1 * 255 = 25.5
     vals = np.array([0, 50, 51, 52, 53, 128, 254, 255])  # 0.2 * 255 = 51 (strict: 51 is grey)
     grid = np.stack(np.meshgrid(hues, sats, vals, indexing="ij"), axis=-1).reshape(-1, 3)
-    random = np.stack([rng.integers(0, 180, 64), rng.integers(0, 256, 64), rng.integers(0, 256, 64)], axis=1)
+    random = np.stack(
+        [rng.integers(0, 180, 64), rng.integers(0, 256, 64), rng.integers(0, 256, 64)], axis=1
+    )
     return np.concatenate([grid, random]).astype(np.uint8).reshape(8, -1, 3)
 
 
 @pytest.mark.parametrize(
     "n_h, n_s, n_v, s_min, v_min",
-    [(30, 32, 10, 0.1, 0.2), (8, 8, 4, 0.1, 0.2), (7, 5, 3, 0.3, 0.05), (1, 1, 1, 0.1, 0.2), (180, 256, 200, 0.1, 0.2)],
+    [
+        (30, 32, 10, 0.1, 0.2),
+        (8, 8, 4, 0.1, 0.2),
+        (7, 5, 3, 0.3, 0.05),
+        (1, 1, 1, 0.1, 0.2),
+        (180, 256, 200, 0.1, 0.2),
+    ],
 )
 def test_bins_match_a_per_pixel_loop_including_edge_values(rng, n_h, n_s, n_v, s_min, v_min):
     hsv = edge_hsv(rng)
@@ -64,7 +74,9 @@ def test_bins_match_a_per_pixel_loop_including_edge_values(rng, n_h, n_s, n_v, s
 
 def test_thresholds_are_strict_and_hue_179_is_the_last_bin():
     binning = HsvBinning(30, 32, 10)
-    hsv = np.array([[[179, 255, 255], [90, 25, 255], [90, 26, 255], [90, 255, 51], [90, 255, 52]]], np.uint8)
+    hsv = np.array(
+        [[[179, 255, 255], [90, 25, 255], [90, 26, 255], [90, 255, 51], [90, 255, 52]]], np.uint8
+    )
     out = hsv_to_bins(hsv, binning)[0]
     assert out[0] == 29 * 32 + 31
     assert out[1] == 960 + 9  # S = 25 <= 25.5: grey, value bin of V = 255
@@ -136,13 +148,17 @@ def test_region_histograms_equal_calc_hist_on_the_same_samples(rng):
     flat, inside = square_sample_points(centres, half, 7, bins.shape)
     assert flat.shape == inside.shape == (n, 49)
     hist, valid = region_histograms(bins, centres, half, 970, 7)
-    np.testing.assert_allclose(hist, _calc_hist_reference(bins, flat, inside, 970), atol=1e-9, rtol=0)
+    np.testing.assert_allclose(
+        hist, _calc_hist_reference(bins, flat, inside, 970), atol=1e-9, rtol=0
+    )
     assert not valid[0] and not valid[1] and np.all(hist[:2] == 0)
     np.testing.assert_array_equal(valid, inside.any(axis=1))
 
 
 def test_square_grid_is_centred_and_clipped():
-    flat, inside = square_sample_points(np.array([[10.0, 20.0], [0.0, 0.0]]), np.array([4.0, 4.0]), 2, (30, 40))
+    flat, inside = square_sample_points(
+        np.array([[10.0, 20.0], [0.0, 0.0]]), np.array([4.0, 4.0]), 2, (30, 40)
+    )
     rows, cols = np.divmod(flat, 40)
     np.testing.assert_array_equal(rows[0], [18, 18, 22, 22])  # cell centres at +-h/2
     np.testing.assert_array_equal(cols[0], [8, 12, 8, 12])
@@ -161,4 +177,6 @@ def test_sampled_bhattacharyya_equals_the_dense_histograms(rng):
     np.testing.assert_array_equal(sampled, bins.reshape(-1)[flat])
     dense, _ = sample_histograms(sampled, inside, 970)
     q = histogram(bins[10:30, 20:50], 970)
-    np.testing.assert_allclose(sampled_bhattacharyya(sampled, inside, q), np.sqrt(dense) @ np.sqrt(q), atol=1e-12)
+    np.testing.assert_allclose(
+        sampled_bhattacharyya(sampled, inside, q), np.sqrt(dense) @ np.sqrt(q), atol=1e-12
+    )

@@ -41,7 +41,12 @@ def test_disk_pattern_is_in_the_unit_disk_and_starts_at_the_centre():
 def test_sample_pixels_scale_and_clip():
     pattern = np.array([[0.0, 0.0], [1.0, 0.0], [0.0, -1.0]])
     flat, inside = sample_pixels(
-        np.array([[5.0, 5.0], [0.2, 0.2], [np.nan, 1.0]]), np.array([2.0, 3.0, 1.0]), pattern, (10, 20)
+        np.array([[5.0, 5.0], [0.2, 0.2], [np.nan, 1.0]]),
+        np.array([2.0, 3.0, 1.0]),
+        pattern,
+        (10, 20),
     )
     np.testing.assert_array_equal(flat[0], [5 * 20 + 5, 5 * 20 + 7, 3 * 20 + 5])
-    np.testing.assert_array_equal(inside, [[True, True, True], [True, True, False], [False, False, False]])
+    np.testing.assert_array_equal(
+        inside, [[True, True, True], [True, True, False], [False, False, False]]
+    )

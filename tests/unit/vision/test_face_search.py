@@ -83,7 +83,9 @@ def test_eye_height_triangulates_the_point_above_the_box_centres(stereo):
     rise = centre.face_point - eyes.face_point  # y points down: the eye point is higher
     assert abs(rise[1] - 0.116 * width_m) < 0.002
     assert abs(rise[0]) < 1e-3 and abs(rise[2]) < 1e-3
-    np.testing.assert_allclose(eye_points(boxes[0], 0.116)[0, 1], box_centres(boxes[0])[0, 1] - 0.116 * boxes[0][0, 2])
+    np.testing.assert_allclose(
+        eye_points(boxes[0], 0.116)[0, 1], box_centres(boxes[0])[0, 1] - 0.116 * boxes[0][0, 2]
+    )
 
 
 def test_box_centres_use_integer_pixel_centres():

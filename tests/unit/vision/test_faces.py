@@ -22,10 +22,7 @@ def _annotations(xml_path):
     """(file, (K, 4) boxes) of a dlib imglab XML file."""
     for image in ET.parse(xml_path).getroot().iter("image"):
         boxes = np.array(
-            [
-                [int(b.get(k)) for k in ("left", "top", "width", "height")]
-                for b in image.iter("box")
-            ]
+            [[int(b.get(k)) for k in ("left", "top", "width", "height")] for b in image.iter("box")]
         ).reshape(-1, 4)
         yield xml_path.parent / image.get("file"), boxes
 

@@ -17,7 +17,9 @@ from cuetrack.vision.colour import (
     hsv_to_bins,
 )
 
-needs_numba = pytest.mark.skipif(not kernels.HAVE_NUMBA, reason="numba is not installed (optional extra 'fast')")
+needs_numba = pytest.mark.skipif(
+    not kernels.HAVE_NUMBA, reason="numba is not installed (optional extra 'fast')"
+)
 
 
 def both_paths(monkeypatch, fn):
@@ -36,7 +38,12 @@ def random_image(rng, h=60, w=80):
 def test_lazy_image_equals_the_full_conversion_whatever_the_requests(rng):
     image = random_image(rng)
     full = cv2.cvtColor(image, cv2.COLOR_BGR2HSV)
-    lazy = LazyImage(image.shape[:2], 3, np.uint8, lambda y0, y1, x0, x1, out: cv2.cvtColor(image[y0:y1, x0:x1], cv2.COLOR_BGR2HSV))
+    lazy = LazyImage(
+        image.shape[:2],
+        3,
+        np.uint8,
+        lambda y0, y1, x0, x1, out: cv2.cvtColor(image[y0:y1, x0:x1], cv2.COLOR_BGR2HSV),
+    )
     covered = np.zeros(image.shape[:2], bool)
     for _ in range(12):
         y0, x0 = rng.integers(-5, 60), rng.integers(-5, 80)
@@ -56,7 +63,9 @@ def test_padded_bin_image_has_the_out_of_range_bin_on_its_border(rng):
     bins = frame_bins_lazy(frame, 0, binning)
     assert bins.buffer.shape == (62, 82) and bins.buffer.dtype == np.uint16
     full = bins.full()
-    np.testing.assert_array_equal(full, hsv_to_bins(cv2.cvtColor(image, cv2.COLOR_BGR2HSV), binning))
+    np.testing.assert_array_equal(
+        full, hsv_to_bins(cv2.cvtColor(image, cv2.COLOR_BGR2HSV), binning)
+    )
     border = np.ones(bins.buffer.shape, bool)
     border[1:-1, 1:-1] = False
     assert np.all(bins.buffer[border] == binning.n_bins)
@@ -91,7 +100,9 @@ def test_grid_kernels_agree(rng, monkeypatch):
     buffer[1:-1, 1:-1] = rng.integers(0, 970, (60, 80))
     q = rng.random(970)
     q /= q.sum()
-    compiled, numpy_twin = both_paths(monkeypatch, lambda: kernels.grid_bhattacharyya(buffer, rows, cols, n_inside, q))
+    compiled, numpy_twin = both_paths(
+        monkeypatch, lambda: kernels.grid_bhattacharyya(buffer, rows, cols, n_inside, q)
+    )
     np.testing.assert_allclose(compiled, numpy_twin, rtol=0, atol=1e-13)
     assert np.all(numpy_twin[n_inside == 0] == 0) and numpy_twin.max() > 0.1
 
@@ -105,7 +116,10 @@ def test_disk_kernel_agrees(rng, monkeypatch):
     centres[0] = np.nan
     radii = rng.uniform(0, 15, n)
     radii[1] = np.nan
-    pattern = np.column_stack([np.cos(np.arange(16)), np.sin(np.arange(16))]) * np.sqrt(np.arange(16) / 16)[:, None]
+    pattern = (
+        np.column_stack([np.cos(np.arange(16)), np.sin(np.arange(16))])
+        * np.sqrt(np.arange(16) / 16)[:, None]
+    )
 
     def run():
         lazy = frame_hsv_lazy(Frame(0, 0.0, (image,)), 0)
@@ -127,7 +141,9 @@ def test_patch_kernels_agree(rng, monkeypatch):
     view = (uv0, axes, grey, (0, 0), 80, 60)
     other = (uv0 + np.float32(1.5), axes * np.float32(1.1), grey[::-1].copy(), (0, 0), 80, 60)
     slices = [slice(0, 12), slice(12, 30)]
-    compiled, numpy_twin = both_paths(monkeypatch, lambda: kernels.pair_ncc(view, other, offsets, slices, 0.5))
+    compiled, numpy_twin = both_paths(
+        monkeypatch, lambda: kernels.pair_ncc(view, other, offsets, slices, 0.5)
+    )
     np.testing.assert_allclose(compiled, numpy_twin, rtol=0, atol=1e-12)
     assert np.isnan(numpy_twin[:, 0]).all() and np.isfinite(numpy_twin).sum() > 100
     box = kernels.patch_box(uv0, axes, offsets, 80, 60)
@@ -152,7 +168,8 @@ def test_outline_kernels_agree(rng, monkeypatch):
     gx = cv2.Sobel(grey, cv2.CV_32F, 1, 0, ksize=3)
     gy = cv2.Sobel(grey, cv2.CV_32F, 0, 1, ksize=3)
     compiled, numpy_twin = both_paths(
-        monkeypatch, lambda: kernels.outline_sums(uv0, down, points, normals, gx, gy, (5, 3)))
+        monkeypatch, lambda: kernels.outline_sums(uv0, down, points, normals, gx, gy, (5, 3))
+    )
     np.testing.assert_allclose(compiled, numpy_twin, rtol=1e-9, atol=1e-9)
     assert (numpy_twin[:2] == 0).all()
     counted = numpy_twin[2:, 2]

@@ -73,7 +73,9 @@ def test_from_images_uses_the_masked_pixels(rng):
 
 
 def test_save_load_round_trip(tmp_path, rng):
-    model = SkinModel.from_pixels(rng.integers(0, 256, (500, 3), dtype=np.uint8), 12, 16, provenance="test pixels")
+    model = SkinModel.from_pixels(
+        rng.integers(0, 256, (500, 3), dtype=np.uint8), 12, 16, provenance="test pixels"
+    )
     path = tmp_path / "model.npz"
     model.save(path)
     loaded = SkinModel.load(path)
@@ -99,7 +101,11 @@ def _good(**override):
     [
         ("wrong_shape.npz", _good(histogram=np.full((30, 16), 1 / 480)), "shape"),
         ("wrong_keys.npz", {"hist": np.ones(3)}, "missing key"),
-        ("negative.npz", _good(histogram=np.full((30, 32), 1 / 960) * np.where(np.arange(32) == 0, -1, 1)), "negative"),
+        (
+            "negative.npz",
+            _good(histogram=np.full((30, 32), 1 / 960) * np.where(np.arange(32) == 0, -1, 1)),
+            "negative",
+        ),
         ("nan.npz", _good(histogram=np.full((30, 32), np.nan)), "NaN"),
         ("unnormalised.npz", _good(histogram=np.ones((30, 32))), "not normalised"),
         ("version.npz", _good(format_version=7), "format_version"),

@@ -82,10 +82,16 @@ class GradientField:
         grey = grey.astype(np.float32)
         if self.blur_radius:
             k = 2 * self.blur_radius + 1
-            grey = cv2.GaussianBlur(grey, (k, k), self.blur_sigma_px, borderType=cv2.BORDER_REFLECT_101)
+            grey = cv2.GaussianBlur(
+                grey, (k, k), self.blur_sigma_px, borderType=cv2.BORDER_REFLECT_101
+            )
         # scale 1/8: the 3x3 Sobel kernel's weights sum to 8, so the result is grey levels per pixel.
-        gx = cv2.Sobel(grey, cv2.CV_32F, 1, 0, ksize=3, scale=0.125, borderType=cv2.BORDER_REFLECT_101)
-        gy = cv2.Sobel(grey, cv2.CV_32F, 0, 1, ksize=3, scale=0.125, borderType=cv2.BORDER_REFLECT_101)
+        gx = cv2.Sobel(
+            grey, cv2.CV_32F, 1, 0, ksize=3, scale=0.125, borderType=cv2.BORDER_REFLECT_101
+        )
+        gy = cv2.Sobel(
+            grey, cv2.CV_32F, 0, 1, ksize=3, scale=0.125, borderType=cv2.BORDER_REFLECT_101
+        )
         inner = (slice(py0 - cy0, py1 - cy0), slice(px0 - cx0, px1 - cx0))
         self.gradient[py0:py1, px0:px1, 0] = gx[inner]
         self.gradient[py0:py1, px0:px1, 1] = gy[inner]
@@ -136,7 +142,11 @@ def gradient_field(frame: Frame, cam: int, blur_sigma_px: float) -> GradientFiel
     image = frame.images[cam] if cam < frame.n_cameras else None
     if image is None:
         return None
-    key = ("cuetrack_edge_cue.gradient", cam, float(blur_sigma_px))  # namespaced: the cache is shared
+    key = (
+        "cuetrack_edge_cue.gradient",
+        cam,
+        float(blur_sigma_px),
+    )  # namespaced: the cache is shared
     return frame.cache.get(key, lambda: GradientField(image, blur_sigma_px))
 
 
@@ -171,7 +181,12 @@ class EdgeOutlineCue:
             return scores
         centres, radii = views.centres[cam], views.radii[cam]
         with np.errstate(invalid="ignore"):
-            seen = views.visible[cam] & np.isfinite(centres).all(axis=1) & np.isfinite(radii) & (radii > 0)
+            seen = (
+                views.visible[cam]
+                & np.isfinite(centres).all(axis=1)
+                & np.isfinite(radii)
+                & (radii > 0)
+            )
         if not seen.any():
             return scores
         r = radii[seen, None] * self.params.radius_scale  # (M, 1)

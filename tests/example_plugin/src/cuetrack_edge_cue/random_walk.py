@@ -49,5 +49,7 @@ def build_random_walk(params: RandomWalkParams, context: object = None) -> Rando
     if not (params.position_std >= 0 and params.radius_std >= 0):
         raise ConfigError(f"{where}: position_std and radius_std must be >= 0")
     if not 0 < params.min_radius <= params.max_radius:
-        raise ConfigError(f"{where}: need 0 < min_radius <= max_radius, got {params.min_radius}, {params.max_radius}")
+        raise ConfigError(
+            f"{where}: need 0 < min_radius <= max_radius, got {params.min_radius}, {params.max_radius}"
+        )
     return RandomWalkMotion(params)

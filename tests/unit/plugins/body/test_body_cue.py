@@ -35,13 +35,22 @@ def test_registered_with_its_schema_and_validated():
     registry = PluginHost().registry
     assert registry.get("cue", "body").schema is BodyCueParams
     cue = BuildContext(registry).build("cue", "body", {"sigma2": 0.2})
-    assert isinstance(cue, BodyHistogramCue) and isinstance(cue, Cue) and cue.sigma2 == 0.2 and cue.n_bins == 970
+    assert (
+        isinstance(cue, BodyHistogramCue)
+        and isinstance(cue, Cue)
+        and cue.sigma2 == 0.2
+        and cue.n_bins == 970
+    )
     with pytest.raises(ConfigError) as err:
-        BuildContext(registry).build("cue", "body", {"sigma2": -1.0}, path="tracker.cue_params.body")
+        BuildContext(registry).build(
+            "cue", "body", {"sigma2": -1.0}, path="tracker.cue_params.body"
+        )
     assert "tracker.cue_params.body.sigma2" in str(err.value) and "-1.0" in str(err.value)
 
 
-@pytest.mark.parametrize("field, value", [("adapt_rate", 1.5), ("samples_per_side", 0), ("n_h", 181), ("v_min", 2.0)])
+@pytest.mark.parametrize(
+    "field, value", [("adapt_rate", 1.5), ("samples_per_side", 0), ("n_h", 181), ("v_min", 2.0)]
+)
 def test_bad_values_are_config_errors(field, value):
     with pytest.raises(ConfigError, match=field):
         build_body_cue(BodyCueParams(**{field: value}))
@@ -54,7 +63,9 @@ def test_target_is_the_torso_square_below_the_face_box(astronaut):
     cue.start(frame, views_at(np.zeros((1, 1, 2)), np.ones((1, 1))), target_info([box]))
     centre, radius = head_of(box)
     bins = hsv_bin_image(image, 30, 32, 10)
-    expected, valid = region_histograms(bins, (centre + [0, 2 * radius])[None], np.array([radius]), 970, 12)
+    expected, valid = region_histograms(
+        bins, (centre + [0, 2 * radius])[None], np.array([radius]), 970, 12
+    )
     assert valid[0]
     np.testing.assert_allclose(cue.targets[0], expected[0], atol=1e-12)
 
@@ -65,7 +76,14 @@ def test_likelihood_peaks_at_the_target_region(astronaut):
     centre, radius = head_of(box)
     cue = build_body_cue(BodyCueParams())
     cue.start(frame, views_at(np.zeros((2, 1, 2)), np.ones((2, 1))), target_info([box, box]))
-    shifts = np.array([[0, 0]] + [[d * sx, d * sy] for d in (0.5, 1.0, 2.0) for sx, sy in ((1, 0), (-1, 0), (0, 1), (0, -1))])
+    shifts = np.array(
+        [[0, 0]]
+        + [
+            [d * sx, d * sy]
+            for d in (0.5, 1.0, 2.0)
+            for sx, sy in ((1, 0), (-1, 0), (0, 1), (0, -1))
+        ]
+    )
     centres = (centre + shifts * radius)[None].repeat(2, axis=0)
     ll = cue.log_likelihood(views_at(centres, np.full((2, len(shifts)), radius)), frame)
     assert np.argmax(ll) == 0
@@ -99,10 +117,16 @@ def test_camera_without_image_at_start_captures_later(astronaut):
 
 @pytest.mark.parametrize("n_cams, n", [(2, 1), (2, 400), (3, 400), (3, 1)])
 def test_shapes_and_unseen_particles_are_finite(rng, n_cams, n):
-    images = tuple(rng.integers(0, 256, (480, 640, 3), dtype=np.uint8) for _ in range(n_cams - 1)) + (None,)
+    images = tuple(
+        rng.integers(0, 256, (480, 640, 3), dtype=np.uint8) for _ in range(n_cams - 1)
+    ) + (None,)
     frame = Frame(0, 0.0, images)
     cue = build_body_cue(BodyCueParams())
-    cue.start(frame, views_at(np.full((n_cams, 1, 2), 300.0), np.full((n_cams, 1), 30.0)), target_info([None] * n_cams))
+    cue.start(
+        frame,
+        views_at(np.full((n_cams, 1, 2), 300.0), np.full((n_cams, 1), 30.0)),
+        target_info([None] * n_cams),
+    )
     centres = rng.uniform(-100, 700, (n_cams, n, 2))
     radii = rng.uniform(3, 80, (n_cams, n))
     visible = rng.random((n_cams, n)) < 0.7
@@ -139,14 +163,24 @@ def test_adaptation_follows_a_good_match_only():
     frozen = build_body_cue(BodyCueParams())
     frozen.start(Frame(0, 0.0, (start_image,)), est_views, target_info([box]))
     before = frozen.targets[0].copy()
-    frozen.end_step(Frame(1, 0.1, (_two_colour_image((0, 0, 200), (200, 0, 0)),)), est_views, estimate)
+    frozen.end_step(
+        Frame(1, 0.1, (_two_colour_image((0, 0, 200), (200, 0, 0)),)), est_views, estimate
+    )
     np.testing.assert_array_equal(frozen.targets[0], before)  # adapt_rate = 0: off
 
     cue = build_body_cue(BodyCueParams(adapt_rate=0.1, adapt_max_distance=0.9))
     cue.start(Frame(0, 0.0, (start_image,)), est_views, target_info([box]))
-    half_changed = _two_colour_image((0, 0, 200), (200, 0, 0))  # the square's bottom half turns blue
+    half_changed = _two_colour_image(
+        (0, 0, 200), (200, 0, 0)
+    )  # the square's bottom half turns blue
     cue.end_step(Frame(1, 0.1, (half_changed,)), est_views, estimate)
-    observed, _ = region_histograms(hsv_bin_image(half_changed, 30, 32, 10), np.array([[100.0, 80.0]]), np.array([20.0]), 970, 12)
+    observed, _ = region_histograms(
+        hsv_bin_image(half_changed, 30, 32, 10),
+        np.array([[100.0, 80.0]]),
+        np.array([20.0]),
+        970,
+        12,
+    )
     np.testing.assert_allclose(cue.targets[0], 0.9 * before + 0.1 * observed[0], atol=1e-12)
 
     strict = build_body_cue(BodyCueParams(adapt_rate=0.1, adapt_max_distance=0.3))
@@ -158,13 +192,22 @@ def test_adaptation_follows_a_good_match_only():
 def test_full_image_and_per_sample_binning_agree(rng):
     image = rng.integers(0, 256, (60, 80, 3), dtype=np.uint8)
     cue = build_body_cue(BodyCueParams())
-    cue.start(Frame(0, 0.0, (image,)), views_at(np.array([[[40.0, 20.0]]]), np.array([[8.0]])), target_info([None]))
+    cue.start(
+        Frame(0, 0.0, (image,)),
+        views_at(np.array([[[40.0, 20.0]]]), np.array([[8.0]])),
+        target_info([None]),
+    )
     centres = rng.uniform(0, 80, (1, 400, 2))
     radii = rng.uniform(2, 20, (1, 400))
-    many = cue.log_likelihood(views_at(centres, radii), Frame(1, 0.0, (image,)))  # bins the whole image
+    many = cue.log_likelihood(
+        views_at(centres, radii), Frame(1, 0.0, (image,))
+    )  # bins the whole image
     frame = Frame(2, 0.0, (image,))
     few = np.concatenate(
-        [cue.log_likelihood(views_at(centres[:, i : i + 1], radii[:, i : i + 1]), frame) for i in range(0, 400, 37)]
+        [
+            cue.log_likelihood(views_at(centres[:, i : i + 1], radii[:, i : i + 1]), frame)
+            for i in range(0, 400, 37)
+        ]
     )
     assert ("hsv_bins", 0, 30, 32, 10, 0.1, 0.2) not in frame.cache  # bins only the samples
     np.testing.assert_allclose(few, many[::37], atol=1e-12)

@@ -34,7 +34,9 @@ def test_particles_at_the_head_beat_particles_slid_in_depth(walk_frame, rng):
     assert np.linalg.norm(cue.last_match.position - head) < 0.08
     # The same cloud 40 cm further along the left camera's viewing ray: same place in the left image.
     slid = head * (np.linalg.norm(head) + 0.4) / np.linalg.norm(head)
-    far = FaceDetectionCue(rig, FaceCueParams()).log_likelihood(project_particles(rig, _cloud(slid, radius, rng), frame), frame)
+    far = FaceDetectionCue(rig, FaceCueParams()).log_likelihood(
+        project_particles(rig, _cloud(slid, radius, rng), frame), frame
+    )
     assert np.mean(near) > np.mean(far) + 3.0
     assert np.all(far >= -FaceCueParams().max_penalty - 1e-9), "robust: bounded below"
 
@@ -43,7 +45,9 @@ def test_a_reduced_search_finds_the_same_face_in_full_image_pixels(walk_frame, r
     rig, frame, head, radius = walk_frame
     views = project_particles(rig, _cloud(head, radius, rng), frame)
     full = FaceDetectionCue(rig, FaceCueParams(face_px=0.0))
-    reduced = FaceDetectionCue(rig, FaceCueParams(face_px=32.0))  # the walk face is about 40 px wide
+    reduced = FaceDetectionCue(
+        rig, FaceCueParams(face_px=32.0)
+    )  # the walk face is about 40 px wide
     boxes_full, boxes_reduced = full.boxes(views, frame), reduced.boxes(views, frame)
     for a, b in zip(boxes_full, boxes_reduced):
         assert a.shape == b.shape == (1, 4)
@@ -77,7 +81,10 @@ def test_search_region_is_clipped_bounding_box():
     assert search_region(np.zeros((0, 2)), np.zeros(0), 1.0, 60, 100) is None
 
 
-@pytest.mark.parametrize("key, value", [("sigma", 0.0), ("max_penalty", -1.0), ("every_frames", 0), ("size_tolerance", 0.9)])
+@pytest.mark.parametrize(
+    "key, value",
+    [("sigma", 0.0), ("max_penalty", -1.0), ("every_frames", 0), ("size_tolerance", 0.9)],
+)
 def test_bad_parameters_are_config_errors(walk_frame, key, value):
     rig = walk_frame[0]
     with pytest.raises(ConfigError, match=f"cue_params.face.{key}"):

@@ -36,7 +36,9 @@ def test_registered_and_built_through_the_plugin_host(stereo_rig):
     spec = registry.get("initialiser", "face_detection")
     assert spec.schema is FaceDetectionParams and spec.provider == "face_detection"
     context = BuildContext(registry=registry, rig=stereo_rig, path="tracker.initialiser")
-    built = context.build("initialiser", "face_detection", {"use_skin_roi": False, "position_std": 0.02})
+    built = context.build(
+        "initialiser", "face_detection", {"use_skin_roi": False, "position_std": 0.02}
+    )
     assert isinstance(built, FaceDetectionInitialiser) and isinstance(built, Initialiser)
     assert built.params.position_std == 0.02
     with pytest.raises(ConfigError, match="face_detection.*nonsense"):
@@ -113,7 +115,9 @@ def test_particles_follow_eqs_23_and_24(rng):
     np.testing.assert_allclose(log_w, -0.5 * d**2 / 0.04**2 - 0.5 * np.log(2 * np.pi * 0.04**2))
     assert np.all(states[:, 6] > 0)
     again, _ = draw_particles(x_f, 0.1, 5, np.random.default_rng(1), 0.05, 0.2, 0.01, 0.04)
-    np.testing.assert_array_equal(again, draw_particles(x_f, 0.1, 5, np.random.default_rng(1), 0.05, 0.2, 0.01, 0.04)[0])
+    np.testing.assert_array_equal(
+        again, draw_particles(x_f, 0.1, 5, np.random.default_rng(1), 0.05, 0.2, 0.01, 0.04)[0]
+    )
 
 
 def test_candidates_offer_the_head_the_detector_misses(stereo_rig, face_template, skin_model, rng):

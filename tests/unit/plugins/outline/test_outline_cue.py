@@ -65,7 +65,9 @@ def test_outline_measures_the_head_size():
     rig = _rig()
     cue = _cue(rig)
     images = _head_images(rig)
-    out = [_log_lik(cue, rig, images, HEAD[None, :], radius=RADIUS * s)[0] for s in (0.75, 1.0, 1.3)]
+    out = [
+        _log_lik(cue, rig, images, HEAD[None, :], radius=RADIUS * s)[0] for s in (0.75, 1.0, 1.3)
+    ]
     assert out[1] > out[0] + 1.0 and out[1] > out[2] + 1.0, out
 
 
@@ -84,7 +86,9 @@ def test_unseen_particles_get_the_worst_value_and_everything_is_finite():
     # Behind the cameras, far outside the images, and one camera without an image this frame.
     out = _log_lik(cue, rig, images, [[0.0, 0.0, -1.0], [5.0, 0.0, 2.0], HEAD])
     assert np.all(np.isfinite(out)) and out.dtype == np.float64
-    assert out[0] == pytest.approx(-2 * cue.params.sharpness) and out[1] == pytest.approx(-2 * cue.params.sharpness)
+    assert out[0] == pytest.approx(-2 * cue.params.sharpness) and out[1] == pytest.approx(
+        -2 * cue.params.sharpness
+    )
     one = _log_lik(cue, rig, (images[0], None), [HEAD])
     both = _log_lik(cue, rig, images, [HEAD])
     assert one[0] < both[0] and one[0] > -2 * cue.params.sharpness
@@ -101,7 +105,9 @@ def test_the_outline_is_upright_in_the_rig_not_in_each_image():
     roll = np.array([[np.cos(a), -np.sin(a), 0], [np.sin(a), np.cos(a), 0], [0, 0, 1]])
     rig = Rig.stereo(cam, cam, roll, np.zeros(3))
     cue = _cue(rig)
-    views = project_particles(rig, make_states(HEAD[None, :], radius=RADIUS), Frame(0, 0.0, (None, None)))
+    views = project_particles(
+        rig, make_states(HEAD[None, :], radius=RADIUS), Frame(0, 0.0, (None, None))
+    )
     top = np.argmin(cue.points[:, 1])  # the point straight above the centre, in head terms
     angles = []
     for c in range(2):
@@ -109,13 +115,19 @@ def test_the_outline_is_upright_in_the_rig_not_in_each_image():
         vector = np.array([u[0, top], v[0, top]]) - views.centres[c, 0]
         angles.append(np.degrees(np.arctan2(vector[0], -vector[1])))
         assert np.allclose(np.linalg.norm(normals[0], axis=1), 1.0)
-    assert abs(angles[0]) == pytest.approx(15.0, abs=0.5) and angles[1] == pytest.approx(-angles[0], abs=0.5)
+    assert abs(angles[0]) == pytest.approx(15.0, abs=0.5) and angles[1] == pytest.approx(
+        -angles[0], abs=0.5
+    )
 
 
 @pytest.mark.parametrize(
     ("key", "value", "message"),
-    [("samples", 2, "samples = 2"), ("aspect", 0.0, "aspect = 0.0"), ("min_valid", 0.0, "min_valid = 0.0"),
-     ("sharpness", -1.0, "sharpness = -1.0")],
+    [
+        ("samples", 2, "samples = 2"),
+        ("aspect", 0.0, "aspect = 0.0"),
+        ("min_valid", 0.0, "min_valid = 0.0"),
+        ("sharpness", -1.0, "sharpness = -1.0"),
+    ],
 )
 def test_bad_parameters_are_one_line_config_errors(key, value, message):
     with pytest.raises(ConfigError, match=message) as info:
@@ -129,7 +141,12 @@ def test_gradient_cache_equals_the_whole_image_gradient_whatever_was_asked_first
     image = _head_images(_rig())[0]
     whole_x, whole_y = image_gradient(image, 1.0)
     cache = GradientCache(image, 1.0, margin=4)
-    for y0, y1, x0, x1 in [(200, 260, 300, 360), (100, 140, 500, 620), (0, 480, 0, 10), (470, 480, 630, 640)]:
+    for y0, y1, x0, x1 in [
+        (200, 260, 300, 360),
+        (100, 140, 500, 620),
+        (0, 480, 0, 10),
+        (470, 480, 630, 640),
+    ]:
         gx, gy, (oy, ox) = cache.covering(y0, y1, x0, x1)
         h, w = gx.shape
         assert oy <= y0 and ox <= x0 and oy + h >= y1 and ox + w >= x1

@@ -17,7 +17,9 @@ from cuetrack_plugins.skin.cue import SkinColourCue, build_skin_cue
 from cuetrack_plugins.skin.params import SkinCueParams
 
 
-def views_at(centres: np.ndarray, radii: np.ndarray, visible: np.ndarray | None = None) -> ParticleViews:
+def views_at(
+    centres: np.ndarray, radii: np.ndarray, visible: np.ndarray | None = None
+) -> ParticleViews:
     """Views from per-camera centres (C, N, 2) and radii (C, N)."""
     n = centres.shape[1]
     vis = np.ones(radii.shape, bool) if visible is None else visible
@@ -27,7 +29,12 @@ def views_at(centres: np.ndarray, radii: np.ndarray, visible: np.ndarray | None 
 def random_views(rng, n_cams, n, width=640, height=480):
     centres = rng.uniform([-50, -50], [width + 50, height + 50], (n_cams, n, 2))
     radii = rng.uniform(5, 60, (n_cams, n))
-    visible = (centres[..., 0] >= 0) & (centres[..., 0] < width) & (centres[..., 1] >= 0) & (centres[..., 1] < height)
+    visible = (
+        (centres[..., 0] >= 0)
+        & (centres[..., 0] < width)
+        & (centres[..., 1] >= 0)
+        & (centres[..., 1] < height)
+    )
     centres[0, 0] = np.nan  # behind the camera
     radii[0, 0] = np.nan
     visible[0, 0] = False
@@ -43,18 +50,31 @@ def test_registered_with_its_schema(host):
     spec = host.registry.get("cue", "skin")
     assert spec.schema is SkinCueParams
     cue = BuildContext(host.registry).build("cue", "skin", {"mode": "centre"})
-    assert isinstance(cue, SkinColourCue) and isinstance(cue, Cue) and cue.mode == "centre" and cue.name == "skin"
+    assert (
+        isinstance(cue, SkinColourCue)
+        and isinstance(cue, Cue)
+        and cue.mode == "centre"
+        and cue.name == "skin"
+    )
 
 
 def test_unknown_mode_names_key_and_value(host):
     with pytest.raises(ConfigError) as err:
-        BuildContext(host.registry).build("cue", "skin", {"mode": "ring"}, path="tracker.cue_params.skin")
+        BuildContext(host.registry).build(
+            "cue", "skin", {"mode": "ring"}, path="tracker.cue_params.skin"
+        )
     assert "tracker.cue_params.skin.mode" in str(err.value) and "'ring'" in str(err.value)
 
 
 @pytest.mark.parametrize(
     "field, value",
-    [("disk_samples", 0), ("floor", 0.0), ("weight", -1.0), ("disk_scale", 0.0), ("face_drop", 2.0)],
+    [
+        ("disk_samples", 0),
+        ("floor", 0.0),
+        ("weight", -1.0),
+        ("disk_scale", 0.0),
+        ("face_drop", 2.0),
+    ],
 )
 def test_bad_values_are_config_errors(field, value):
     with pytest.raises(ConfigError, match=field):
@@ -75,7 +95,9 @@ def test_face_scores_higher_than_background(astronaut, mode):
     image, (x, y, w, h) = astronaut
     frame = Frame(0, 0.0, (image, image))
     centre, radius = np.array([x + w / 2, y + h / 2]), w / 2
-    background = np.array([[60.0, 60.0], [450.0, 80.0], [256.0, 480.0], [480.0, 300.0]])  # sky, suit, flag
+    background = np.array(
+        [[60.0, 60.0], [450.0, 80.0], [256.0, 480.0], [480.0, 300.0]]
+    )  # sky, suit, flag
     centres = np.concatenate([centre[None], background])[None].repeat(2, axis=0)
     cue = build_skin_cue(SkinCueParams(mode=mode))
     ll = cue.log_likelihood(views_at(centres, np.full((2, 5), radius)), frame)
@@ -87,7 +109,10 @@ def test_disk_mode_is_smoother_than_the_centre_pixel(astronaut, rng):
     frame = Frame(0, 0.0, (image,))
     centres = np.array([x + w / 2, y + h / 2]) + rng.normal(0, 0.15 * w / 2, (200, 2))
     views = views_at(centres[None], np.full((1, 200), w / 2))
-    spread = {m: build_skin_cue(SkinCueParams(mode=m)).log_likelihood(views, frame).std() for m in ("disk", "centre")}
+    spread = {
+        m: build_skin_cue(SkinCueParams(mode=m)).log_likelihood(views, frame).std()
+        for m in ("disk", "centre")
+    }
     assert spread["disk"] < 0.5 * spread["centre"]
 
 
@@ -106,12 +131,16 @@ def test_face_drop_samples_below_the_projected_centre(rng):
     radii = np.full((1, 5), 10.0)
     centres = rng.uniform(15, 35, (1, 5, 2))
     frame = Frame(0, 0.0, (image,))
-    dropped = build_skin_cue(SkinCueParams(face_drop=0.5)).log_likelihood(views_at(centres, radii), frame)
+    dropped = build_skin_cue(SkinCueParams(face_drop=0.5)).log_likelihood(
+        views_at(centres, radii), frame
+    )
     # The same as sampling half a projected radius (5 px) lower without the drop.
     lower = centres + np.array([0.0, 5.0])
     plain = build_skin_cue(SkinCueParams()).log_likelihood(views_at(lower, radii), frame)
     np.testing.assert_allclose(dropped, plain)
-    assert not np.allclose(dropped, build_skin_cue(SkinCueParams()).log_likelihood(views_at(centres, radii), frame))
+    assert not np.allclose(
+        dropped, build_skin_cue(SkinCueParams()).log_likelihood(views_at(centres, radii), frame)
+    )
 
 
 def test_weight_scales_the_log_likelihood(rng):
@@ -125,7 +154,9 @@ def test_weight_scales_the_log_likelihood(rng):
 
 @pytest.mark.parametrize("n_cams, n", [(2, 1), (2, 400), (3, 400), (3, 1)])
 def test_shapes_and_unseen_particles_are_finite(rng, n_cams, n):
-    images = tuple(rng.integers(0, 256, (480, 640, 3), dtype=np.uint8) for _ in range(n_cams - 1)) + (None,)
+    images = tuple(
+        rng.integers(0, 256, (480, 640, 3), dtype=np.uint8) for _ in range(n_cams - 1)
+    ) + (None,)
     frame = Frame(0, 0.0, images)  # the last camera has no image this frame
     views = random_views(rng, n_cams, n)
     cue = build_skin_cue(SkinCueParams())
@@ -133,7 +164,9 @@ def test_shapes_and_unseen_particles_are_finite(rng, n_cams, n):
     ll = cue.log_likelihood(views, frame)
     assert ll.shape == (n,) and ll.dtype == np.float64 and np.all(np.isfinite(ll))
     # a particle no camera sees gets the worst value in each camera: never a reward
-    nobody = views_at(np.full((n_cams, 1, 2), np.nan), np.full((n_cams, 1), np.nan), np.zeros((n_cams, 1), bool))
+    nobody = views_at(
+        np.full((n_cams, 1, 2), np.nan), np.full((n_cams, 1), np.nan), np.zeros((n_cams, 1), bool)
+    )
     assert cue.log_likelihood(nobody, frame)[0] == pytest.approx(n_cams * math.log(1e-4))
     assert np.all(ll >= n_cams * math.log(1e-4) - 1e-9)
 

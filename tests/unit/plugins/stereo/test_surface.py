@@ -17,7 +17,9 @@ from cuetrack.state import make_states
 
 def _wide_rig() -> Rig:
     """Two cameras 0.6 m apart, the second turned towards (0.1, 0, 1): 32 degrees apart there."""
-    cam = Camera(np.array([[900.0, 0, 639.5], [0, 900.0, 359.5], [0, 0, 1]]), np.zeros(5), 1280, 720)
+    cam = Camera(
+        np.array([[900.0, 0, 639.5], [0, 900.0, 359.5], [0, 0, 1]]), np.zeros(5), 1280, 720
+    )
     a = np.arctan2(0.5, 1.0)
     R = np.array([[np.cos(a), 0, np.sin(a)], [0, 1, 0], [-np.sin(a), 0, np.cos(a)]])
     centre = np.array([0.6, 0.0, 0.0])
@@ -25,7 +27,9 @@ def _wide_rig() -> Rig:
 
 
 def _cue(rig, **params):
-    return BuildContext(PluginHost().registry, rig=rig).build("cue", "stereo", {"torso": False, **params})
+    return BuildContext(PluginHost().registry, rig=rig).build(
+        "cue", "stereo", {"torso": False, **params}
+    )
 
 
 def _sample_pixels(cue, rig, head, radius):

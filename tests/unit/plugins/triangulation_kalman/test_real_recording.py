@@ -43,7 +43,10 @@ def _nearest_face_widths(rig, position, boxes):
     out = np.full(rig.n_cameras, np.nan)
     for c, b in enumerate(boxes):
         if b is not None and len(b):
-            d = np.linalg.norm(eye_points(b, FaceSearchConfig.eye_height) - centres[c, 0], axis=1) / b[:, 2]
+            d = (
+                np.linalg.norm(eye_points(b, FaceSearchConfig.eye_height) - centres[c, 0], axis=1)
+                / b[:, 2]
+            )
             out[c] = d.min()
     return out
 

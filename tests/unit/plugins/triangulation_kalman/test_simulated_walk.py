@@ -20,7 +20,11 @@ def walk():
     from cuetrack.sim.source import SimulatedSource
 
     source = SimulatedSource("walk", seed=0)
-    return source, [source.frame(i) for i in range(FIRST, FIRST + N)], source.truth_table()[FIRST : FIRST + N]
+    return (
+        source,
+        [source.frame(i) for i in range(FIRST, FIRST + N)],
+        source.truth_table()[FIRST : FIRST + N],
+    )
 
 
 @pytest.mark.slow
@@ -32,7 +36,9 @@ def test_head_centre_convention(walk):
         tracker = TriangulationKalmanTracker(source.rig, params)
         estimates = [tracker.step(f) for f in frames]
         assert sum(e.has_position for e in estimates) >= N - 1
-        errors[offset] = np.nanmedian([np.linalg.norm(e.position - t[:3]) for e, t in zip(estimates, truth)])
+        errors[offset] = np.nanmedian(
+            [np.linalg.norm(e.position - t[:3]) for e, t in zip(estimates, truth)]
+        )
         radii = [e.radius for e in estimates if e.has_position]
         assert np.all(np.abs(np.array(radii) - truth[0, 3]) < 0.03)
     assert errors[True] < 0.03

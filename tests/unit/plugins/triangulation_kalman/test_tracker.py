@@ -143,7 +143,9 @@ def test_raw_mode_is_the_triangulated_detection(stereo_rig, skin_model, sequence
         if not has_face[i]:
             assert match is None and not estimate.has_position and estimate.state == "lost"
             continue
-        centres = np.stack([eye_points(b, FaceSearchConfig.eye_height) for b in match.boxes])  # (C, 1, 2)
+        centres = np.stack(
+            [eye_points(b, FaceSearchConfig.eye_height) for b in match.boxes]
+        )  # (C, 1, 2)
         np.testing.assert_allclose(estimate.position, triangulate_rays(stereo_rig, centres)[0])
         assert estimate.state == "tracking" and not np.any(np.isfinite(estimate.velocity))
 
