@@ -19,8 +19,9 @@ from typing import Any
 import cv2
 import numpy as np
 
+from cuetrack.calib.config import check_square_size
 from cuetrack.calib.stereo_inputs import to_grey
-from cuetrack.errors import DataError
+from cuetrack.errors import ConfigError, DataError
 
 CM_PER_INCH = 2.54
 
@@ -77,6 +78,10 @@ class CharucoBoardSpec:
             value = getattr(self, key)
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
                 raise DataError(f"ChArUco board {key} must be a positive length, got {value!r}")
+        try:  # the same sanity check as every board: a square over 0.5 m is millimetres
+            check_square_size(self.square, "ChArUco board square")
+        except ConfigError as exc:
+            raise DataError(str(exc)) from None
         if self.marker >= self.square:
             raise DataError(
                 f"ChArUco marker ({self.marker:g} m) must be smaller than the square "

@@ -9,12 +9,12 @@ the translation ``T`` comes out in metres.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import cv2
 import numpy as np
 
+from cuetrack.calib.config import check_square_size
 from cuetrack.calib.stereo_inputs import ImageInput, describe, stereo_pairs, to_grey
 from cuetrack.errors import ConfigError, DataError
 from cuetrack.geometry.camera import Camera
@@ -45,6 +45,12 @@ class StereoCalibration:
         Labels of the pairs with the board found in both views, and of those without.
     square : float
         Board square size, metres.
+    estimated : tuple of two Camera, or None
+        When the rig's intrinsics were given (held fixed), the intrinsics estimated from the
+        same views, for comparison (``rms_left``, ``rms_right`` are theirs); None otherwise.
+    outlier_pairs : tuple of str
+        Pairs with the board in both views that were left out of the stereo fit because their
+        reprojection error was far above the others' (a blurred or mis-detected board).
     """
 
     rig: Rig
@@ -55,6 +61,8 @@ class StereoCalibration:
     used_pairs: tuple[str, ...]
     rejected_pairs: tuple[str, ...]
     square: float
+    estimated: tuple[Camera, Camera] | None = None
+    outlier_pairs: tuple[str, ...] = ()
 
     @property
     def baseline(self) -> float:
@@ -108,13 +116,7 @@ def check_board(columns: object, rows: object, square: object) -> None:
         # findChessboardCorners needs more than 2 inner corners each way.
         if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 3:
             raise ConfigError(f"{key} must be a whole number of inner corners >= 3, got {value!r}")
-    if (
-        isinstance(square, bool)
-        or not isinstance(square, (int, float, np.floating, np.integer))
-        or not math.isfinite(square)
-        or square <= 0
-    ):
-        raise ConfigError(f"board.square must be a positive size in metres, got {square!r}")
+    check_square_size(square, "board.square")
 
 
 def _check_finite(name: str, *arrays: object) -> None:
@@ -130,6 +132,7 @@ def calibrate_stereo(
     square: float,
     *,
     every: int = 1,
+    intrinsics: tuple[Camera, Camera] | None = None,
 ) -> StereoCalibration:
     """Calibrate a stereo pair from views of a chessboard.
 
@@ -144,6 +147,9 @@ def calibrate_stereo(
         Side of one board square, metres (so ``T`` is in metres).
     every : int
         Use pairs ``0, every, 2 * every, ...`` (sampling a video).
+    intrinsics : (Camera, Camera), optional
+        Left and right intrinsics to hold fixed; the ones estimated from the views are returned
+        in ``estimated`` for comparison. None: the estimated ones are used.
 
     Returns
     -------
@@ -199,6 +205,16 @@ def calibrate_stereo(
     _check_finite("left camera calibration", rms_left, K1, D1)
     rms_right, K2, D2, _, _ = cv2.calibrateCamera(objects, right_corners, size, None, None)
     _check_finite("right camera calibration", rms_right, K2, D2)
+    width, height = size
+    estimated = (Camera(K1, D1, width, height), Camera(K2, D2, width, height))
+    if intrinsics is not None:
+        for side, camera in zip(("left", "right"), intrinsics):
+            if (camera.width, camera.height) != size:
+                raise DataError(
+                    f"the given {side} intrinsics are for {camera.width}x{camera.height} images "
+                    f"but the {side} views are {width}x{height}"
+                )
+        K1, D1, K2, D2 = intrinsics[0].K, intrinsics[0].D, intrinsics[1].K, intrinsics[1].D
     result = cv2.stereoCalibrateExtended(
         objects, left_corners, right_corners, K1, D1, K2, D2, size, None, None,
         flags=cv2.CALIB_FIX_INTRINSIC, criteria=STEREO_CRITERIA,
@@ -208,7 +224,6 @@ def calibrate_stereo(
     if np.linalg.norm(T) <= 0:
         raise DataError("stereo calibration gave a zero baseline; are left and right the same?")
 
-    width, height = size
     rig = Rig.stereo(Camera(K1, D1, width, height), Camera(K2, D2, width, height), R, T)
     return StereoCalibration(
         rig=rig,
@@ -219,4 +234,5 @@ def calibrate_stereo(
         used_pairs=tuple(used),
         rejected_pairs=tuple(rejected),
         square=float(square),
+        estimated=estimated if intrinsics is not None else None,
     )

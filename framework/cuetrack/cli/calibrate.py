@@ -1,12 +1,17 @@
-"""``cuetrack-calibrate``: stereo calibration from chessboard views, written as calibration.yml.
+"""``cuetrack-calibrate``: stereo calibration from chessboard or ChArUco views, written as
+calibration.yml.
 
     cuetrack-calibrate left='DIR/left*.jpg' right='DIR/right*.jpg' \\
         board.columns=9 board.rows=6 board.square=0.025 output=calibration.yml
     cuetrack-calibrate left=left.mp4 right=right.mp4 every=10 board.columns=9 board.rows=6 \\
         board.square=0.025 output=calibration.yml
+    cuetrack-calibrate left=cam_0.mp4 right=cam_1.mp4 board.file=charuco.toml \\
+        intrinsics=camera_array.toml intrinsics_cameras=[0,1] output=calibration.yml
 
-``board.columns`` and ``board.rows`` count inner corners; ``board.square`` is in metres. Nothing is
-written unless every check passes, and an existing ``output`` is kept unless ``overwrite=true``.
+Chessboard: ``board.columns`` and ``board.rows`` count inner corners. ChArUco
+(``board.kind=charuco``, or ``board.file=charuco.toml`` from caliscope): they count squares.
+``board.square`` is in metres. Nothing is written unless every check passes, and an existing
+``output`` is kept unless ``overwrite=true``.
 """
 
 from __future__ import annotations
@@ -47,10 +52,10 @@ def check_known_keys(cfg: Any) -> None:
     """Refuse keys the schema does not have (``+key=value`` adds them past Hydra's struct check)."""
     from dataclasses import fields
 
-    from cuetrack.calib.config import CalibrateConfig, ChessboardConfig
+    from cuetrack.calib.config import BoardConfig, CalibrateConfig
 
     known = {f.name for f in fields(CalibrateConfig)}
-    known_board = {f.name for f in fields(ChessboardConfig)}
+    known_board = {f.name for f in fields(BoardConfig)}
     extra = sorted(set(cfg.keys()) - known)
     extra += sorted(f"board.{k}" for k in set(cfg.board.keys()) - known_board)
     if extra:
@@ -60,37 +65,113 @@ def check_known_keys(cfg: Any) -> None:
         )
 
 
+def _intrinsics_text(camera: Any) -> str:
+    K, D = camera.K, camera.D
+    k = "  ".join(f"{name} {value:+.3f}" for name, value in zip(("k1", "k2"), D[:2]))
+    return (
+        f"fx {K[0, 0]:.1f}  fy {K[1, 1]:.1f}  cx {K[0, 2]:.1f}  cy {K[1, 2]:.1f}   "
+        f"({camera.width}x{camera.height})   {k}"
+    )
+
+
 def report_lines(result: Any, source: str) -> list[str]:
     """The human-readable summary of a :class:`~cuetrack.calib.zhang.StereoCalibration`."""
     n_used, n_rejected = len(result.used_pairs), len(result.rejected_pairs)
+    n_outliers = len(result.outlier_pairs)
     lines = [
         f"pairs: {n_used} used, {n_rejected} rejected (board not found) "
-        f"of {n_used + n_rejected} under {source}"
+        + (f"and {n_outliers} left out (error far above the others) " if n_outliers else "")
+        + f"of {n_used + n_rejected + n_outliers} under {source}"
     ]
     if result.rejected_pairs:
         lines.append(f"rejected: {', '.join(result.rejected_pairs)}")
-    for side, rms, camera in (
-        ("left ", result.rms_left, result.rig.cameras[0]),
-        ("right", result.rms_right, result.rig.cameras[1]),
-    ):
-        K = camera.K
-        lines.append(
-            f"{side} camera: RMS {rms:.3f} px   fx {K[0, 0]:.1f}  fy {K[1, 1]:.1f}  "
-            f"cx {K[0, 2]:.1f}  cy {K[1, 2]:.1f}   ({camera.width}x{camera.height})"
-        )
+    if result.outlier_pairs:
+        lines.append(f"left out: {', '.join(result.outlier_pairs)}")
+    estimated = result.estimated or result.rig.cameras[:2]
+    for i, (side, rms) in enumerate((("left ", result.rms_left), ("right", result.rms_right))):
+        lines.append(f"{side} camera: RMS {rms:.3f} px   {_intrinsics_text(estimated[i])}")
+        if result.estimated is not None:
+            lines.append(f"  given (used): {' ' * 9}{_intrinsics_text(result.rig.cameras[i])}")
     worst = int(np.argmax(result.per_view_errors.max(axis=1)))
+    fixed = " with the given intrinsics" if result.estimated is not None else ""
     lines.append(
-        f"stereo: RMS {result.rms_stereo:.3f} px (worst pair {result.used_pairs[worst]}: "
+        f"stereo{fixed}: RMS {result.rms_stereo:.3f} px (worst pair {result.used_pairs[worst]}: "
         f"{result.per_view_errors[worst].max():.3f} px)"
     )
     direction = result.baseline_direction
     axis = "xyz"[int(np.argmax(np.abs(direction)))]
+    R = result.rig.R[1]
+    angle = float(np.degrees(np.arccos(np.clip((np.trace(R) - 1) / 2, -1, 1))))
     lines.append(
         f"baseline: |T| = {result.baseline:.4f} m ({result.baseline / result.square:.3f} squares), "
         f"direction ({direction[0]:+.3f}, {direction[1]:+.3f}, {direction[2]:+.3f}), "
-        f"mostly along {axis}"
+        f"mostly along {axis}; rotation {angle:.2f} deg"
     )
     return lines
+
+
+def board_spec(board: Any) -> Any:
+    """A :class:`~cuetrack.calib.charuco.CharucoBoardSpec` from ``board.*`` (``kind=charuco``
+    or ``board.file``), or None for a chessboard (checked here: one-line errors)."""
+    from omegaconf import OmegaConf
+
+    from cuetrack.calib.charuco import CharucoBoardSpec
+    from cuetrack.calib.config import BOARD_KINDS, check_square_size
+    from cuetrack.errors import CuetrackError
+
+    if board.kind not in BOARD_KINDS:
+        raise ConfigError(f"board.kind: unknown board '{board.kind}' ({', '.join(BOARD_KINDS)})")
+    if board.file is not None:
+        given = [k for k in ("columns", "rows", "square") if not OmegaConf.is_missing(board, k)]
+        if given:
+            raise ConfigError(
+                f"board.file sets the whole board; drop board.{given[0]} (or drop board.file)"
+            )
+        return CharucoBoardSpec.from_caliscope(resolve_path(board.file))
+    if board.kind == "chessboard":
+        return None
+    missing = [k for k in ("columns", "rows", "square") if OmegaConf.is_missing(board, k)]
+    if missing:
+        raise ConfigError(
+            f"missing required key board.{missing[0]} (board.kind=charuco: squares across and "
+            "down, square side in metres; or give caliscope's board.file=charuco.toml)"
+        )
+    square = check_square_size(board.square, "board.square")
+    marker = 0.75 * square if board.marker is None else float(board.marker)
+    try:
+        return CharucoBoardSpec(
+            columns=board.columns,
+            rows=board.rows,
+            square=square,
+            marker=marker,
+            dictionary=board.dictionary,
+            inverted=bool(board.inverted),
+        )
+    except CuetrackError as exc:
+        raise ConfigError(f"board: {exc}") from None
+
+
+def given_intrinsics(cfg: Any) -> Any:
+    """The ``(left, right)`` cameras of ``cfg.intrinsics`` (held fixed), or None."""
+    from cuetrack.io.calibration import load_rig
+
+    if cfg.intrinsics is None:
+        if cfg.intrinsics_cameras is not None:
+            raise ConfigError("intrinsics_cameras is given without intrinsics=PATH")
+        return None
+    path = resolve_path(cfg.intrinsics)
+    if not path.exists():
+        raise ConfigError(f"intrinsics: '{path}' not found")
+    cameras = None if cfg.intrinsics_cameras is None else [int(c) for c in cfg.intrinsics_cameras]
+    if cameras is not None and len(cameras) != 2:
+        raise ConfigError(f"intrinsics_cameras must name two cameras (left, right), got {cameras}")
+    rig = load_rig(path, cameras)
+    if cameras is None and rig.n_cameras != 2:
+        raise ConfigError(
+            f"intrinsics: {path} has {rig.n_cameras} cameras; say which are left and right with "
+            "intrinsics_cameras=[A,B]"
+        )
+    return rig.cameras[0], rig.cameras[1]
 
 
 def calibrate(cfg: Any) -> None:
@@ -98,21 +179,34 @@ def calibrate(cfg: Any) -> None:
     from hydra.core.hydra_config import HydraConfig
     from omegaconf import OmegaConf
 
+    from cuetrack.calib.charuco_stereo import calibrate_stereo_charuco
     from cuetrack.calib.zhang import calibrate_stereo, check_board
     from cuetrack.io.calibration import validate_rig, write_calibration
 
     check_known_keys(cfg)
     missing = sorted(OmegaConf.missing_keys(cfg))
+    if cfg.board.file is not None or cfg.board.kind == "charuco":
+        missing = [k for k in missing if not k.startswith("board.")]  # checked by board_spec
     if missing:
         raise ConfigError(f"missing required key(s) {', '.join(missing)}; usage: {USAGE}")
-    check_board(cfg.board.columns, cfg.board.rows, cfg.board.square)
+    spec = board_spec(cfg.board)
+    if spec is None:
+        check_board(cfg.board.columns, cfg.board.rows, cfg.board.square)
     output = resolve_path(cfg.output)
     check_output(output, cfg.overwrite)
     left, right = resolve_path(cfg.left), resolve_path(cfg.right)
+    intrinsics = given_intrinsics(cfg)
 
-    result = calibrate_stereo(
-        str(left), str(right), cfg.board.columns, cfg.board.rows, cfg.board.square, every=cfg.every
-    )
+    if spec is None:
+        result = calibrate_stereo(
+            str(left), str(right), cfg.board.columns, cfg.board.rows, cfg.board.square,
+            every=cfg.every, intrinsics=intrinsics,
+        )  # fmt: skip
+    else:
+        result = calibrate_stereo_charuco(
+            str(left), str(right), spec, every=cfg.every, intrinsics=intrinsics,
+            min_corners=cfg.min_corners,
+        )  # fmt: skip
     validate_rig(result.rig, output)
     lines = report_lines(result, str(left))
     for line in lines:

@@ -164,5 +164,89 @@ def test_appended_unknown_key_is_refused(tmp_path):
     proc = run(
         ["left=a*.png", "right=b*.png", *BOARD, "output=out.yml", "+board.sqaure=1"], tmp_path
     )
-    assert_one_line_error(proc, r"unknown config key 'board.sqaure'; known: every, left, ")
+    assert_one_line_error(proc, r"unknown config key 'board.sqaure'; known: every, intrinsics, ")
     assert not (tmp_path / "out.yml").exists()
+
+
+def test_a_square_over_half_a_metre_is_a_one_line_error(tmp_path):
+    # metres expected; 25 (mm) would scale every distance by 1000: refused before any work
+    proc = run(
+        ["left=a*.png", "right=b*.png", *BOARD[:2], "board.square=25", "output=o.yml"], tmp_path
+    )
+    assert_one_line_error(proc, r"board\.square = 25 m is over 0\.5 m .*millimetres\?")
+    charuco = ["board.kind=charuco", "board.columns=4", "board.rows=5", "board.square=54"]
+    proc = run(["left=a*.png", "right=b*.png", *charuco, "output=o.yml"], tmp_path)
+    assert_one_line_error(proc, r"board\.square = 54 m is over 0\.5 m .*millimetres\?")
+    board_file = tmp_path / "charuco.toml"
+    board_file.write_text(
+        'columns = 4\nrows = 5\ndictionary = "DICT_4X4_1000"\nsquare_size_override_cm = 540\n'
+    )
+    proc = run(
+        ["left=a*.png", "right=b*.png", f"board.file={board_file}", "output=o.yml"], tmp_path
+    )
+    assert_one_line_error(proc, r"charuco\.toml: .*5\.4 m is over 0\.5 m .*millimetres\?")
+
+
+def test_charuco_board_options_are_checked(tmp_path):
+    board_file = tmp_path / "charuco.toml"
+    board_file.write_text("columns = 4\nrows = 5\nsquare_size_override_cm = 5.4\n")
+    proc = run(
+        ["left=a*.png", "right=b*.png", f"board.file={board_file}", "board.columns=4", "output=o.yml"],
+        tmp_path,
+    )  # fmt: skip
+    assert_one_line_error(proc, r"board\.file sets the whole board; drop board\.columns")
+    proc = run(
+        [
+            "left=a*.png",
+            "right=b*.png",
+            "board.kind=charuco",
+            "board.columns=4",
+            "board.rows=5",
+            "output=o.yml",
+        ],
+        tmp_path,
+    )
+    assert_one_line_error(proc, r"missing required key board\.square \(board\.kind=charuco")
+    proc = run(
+        ["left=a*.png", "right=b*.png", "board.kind=charuko", *BOARD, "output=o.yml"], tmp_path
+    )
+    assert_one_line_error(proc, r"board\.kind: unknown board 'charuko'")
+    proc = run(
+        ["left=a*.png", "right=b*.png", *BOARD, "intrinsics_cameras=[0,1]", "output=o.yml"], tmp_path
+    )  # fmt: skip
+    assert_one_line_error(proc, r"intrinsics_cameras is given without intrinsics=PATH")
+
+
+def test_charuco_end_to_end_on_rendered_views(tmp_path):
+    from .test_charuco_stereo import SPEC, views
+
+    left, right, camera, R, T = views()
+    shots = tmp_path / "shots"
+    shots.mkdir()
+    for i, (a, b) in enumerate(zip(left, right)):
+        assert cv2.imwrite(str(shots / f"left{i:02d}.png"), a)
+        assert cv2.imwrite(str(shots / f"right{i:02d}.png"), b)
+    given = tmp_path / "given.yml"
+    from cuetrack.geometry.rig import Rig
+    from cuetrack.io.calibration import write_calibration
+
+    write_calibration(given, Rig.stereo(camera, camera, np.eye(3), np.array([-1.0, 0, 0])))
+    board = [
+        "board.kind=charuco",
+        f"board.columns={SPEC.columns}",
+        f"board.rows={SPEC.rows}",
+        f"board.square={SPEC.square}",
+        f"board.marker={SPEC.marker}",
+        f"board.dictionary={SPEC.dictionary}",
+    ]
+    proc = run(
+        ["left=shots/left*.png", "right=shots/right*.png", *board, f"intrinsics={given}",
+         "output=out.yml"],
+        tmp_path,
+    )  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    assert "pairs: 8 used, 0 rejected" in proc.stdout
+    assert proc.stdout.count("given (used):") == 2
+    rig = read_calibration(tmp_path / "out.yml")
+    np.testing.assert_array_equal(rig.cameras[0].K, camera.K)  # the given intrinsics, fixed
+    assert np.linalg.norm(rig.T[1]) == pytest.approx(np.linalg.norm(T), rel=0.005)
