@@ -6,6 +6,7 @@ The files go through the same cv2.VideoCapture code as camera indices; a recordi
 
 from __future__ import annotations
 
+import json
 import os
 import signal
 import subprocess
@@ -21,6 +22,7 @@ from cuetrack.geometry.rig import Rig
 from cuetrack.io.calibration import write_calibration
 from cuetrack.io.sequence import SequenceFolder, check_sequence
 from cuetrack.io.tracks import read_tracks
+from cuetrack.sim import ensure_sequence
 
 SCRIPT = Path(sys.executable).with_name("cuetrack-track")
 WIDTH, HEIGHT, FPS = 320, 240, 20.0
@@ -51,9 +53,9 @@ def _command(tmp_path: Path, *args: str) -> tuple[list[str], dict[str, str]]:
     return [str(SCRIPT), *args, "progress=false"], env
 
 
-def _run(tmp_path: Path, *args: str) -> subprocess.CompletedProcess:
+def _run(tmp_path: Path, *args: str, cwd: Path | None = None) -> subprocess.CompletedProcess:
     command, env = _command(tmp_path, *args)
-    return subprocess.run(command, capture_output=True, text=True, env=env, timeout=120)
+    return subprocess.run(command, capture_output=True, text=True, env=env, timeout=120, cwd=cwd)
 
 
 def _live_args(a: Path, b: Path, calibration: Path, *more: str) -> list[str]:
@@ -95,6 +97,55 @@ def test_live_run_writes_a_row_per_frame_and_records_a_replayable_sequence(tmp_p
     np.testing.assert_allclose(replay["t"], tracks["t"])
     for column in ("x", "y", "z"):
         np.testing.assert_array_equal(replay[column], tracks[column])
+
+
+def _scene_videos(folder: Path, n_frames: int, fps: float) -> tuple[Path, Path, Path]:
+    """The first frames of the built-in walk scene (a rendered person) as two MJPG videos."""
+    scene = SequenceFolder(ensure_sequence("walk", seed=0))
+    folder.mkdir(parents=True, exist_ok=True)
+    paths = [folder / "left.avi", folder / "right.avi"]
+    camera = scene.rig.cameras[0]
+    writers = [
+        cv2.VideoWriter(str(p), cv2.VideoWriter_fourcc(*"MJPG"), fps, (camera.width, camera.height))
+        for p in paths
+    ]
+    for frame, _ in zip(scene, range(n_frames)):
+        for writer, image in zip(writers, frame.images):
+            writer.write(image)
+    for writer in writers:
+        writer.release()
+    calibration = folder / "calibration.yml"
+    write_calibration(calibration, scene.rig)
+    return paths[0], paths[1], calibration
+
+
+def test_live_run_of_the_default_tracker_names_its_calibration_and_reports_latency(tmp_path):
+    # The default config (particle filter, real time) on videos paced at 2 fps, so that the
+    # tracker keeps up even on a loaded machine (a detection step of the full 640x480 images
+    # took 1.5 s with 20 processes on 2 cores): no frame may be lost then, not even to the
+    # first step's one-off costs (the warm-up pays them before the clock starts).
+    n_frames = 12
+    a, b, calibration = _scene_videos(tmp_path / "cams", n_frames, fps=2.0)
+    proc = _run(
+        tmp_path,
+        "source=cameras",
+        f"source.devices=[{a},{b}]",
+        f"source.calibration={calibration}",
+    )
+    assert proc.returncode == 0, proc.stderr
+    start = [ln for ln in proc.stderr.splitlines() if ln.startswith("cuetrack: calibration ")]
+    assert len(start) == 1 and str(calibration) in start[0], proc.stderr
+    assert "2 cameras (640x480), baseline " in start[0]
+    assert f"live: {n_frames} frames delivered; dropped 0 " in proc.stdout, proc.stdout
+    latency = next(ln for ln in proc.stdout.splitlines() if ln.startswith("latency"))
+    assert f"over {n_frames} frames" in latency
+    (summary_path,) = (tmp_path / "runs").glob("track/*/live.json")
+    summary = json.loads(summary_path.read_text())
+    assert summary["calibration"] == str(calibration)
+    assert (summary["delivered_frames"], summary["dropped_frames"]) == (n_frames, 0)
+    ms = summary["latency_ms"]
+    assert 0 < ms["p50"] <= ms["p99"] <= ms["max"]
+    assert summary["estimated_frames"] == n_frames
 
 
 def test_ctrl_c_leaves_tracks_and_a_readable_recording(tmp_path):
@@ -159,3 +210,9 @@ def test_bad_live_inputs_are_one_line_errors(tmp_path):
         "no.yml",
     )
     _one_line_error(_run(tmp_path, "source=webcam"), "source/webcam")
+    # the calibration is required, never taken from the current folder
+    (tmp_path / "calibration.yml").write_bytes(calibration.read_bytes())
+    _one_line_error(
+        _run(tmp_path, "source=cameras", f"source.devices=[{a},{b}]", cwd=tmp_path),
+        "source.calibration is required",
+    )

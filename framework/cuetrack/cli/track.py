@@ -52,7 +52,9 @@ def _open_unrecorded_source(cfg: Any) -> Any:
             raise ConfigError("sequence=PATH and source=cameras exclude each other; drop one")
         from cuetrack.io.live import open_camera_source
 
-        return open_camera_source(cfg.source, resolve=resolve_path)
+        source = open_camera_source(cfg.source, resolve=resolve_path)
+        print(f"cuetrack: {source.start_line()}", file=sys.stderr)
+        return source
     if kind != "sequence":
         raise ConfigError(f"source.kind: unknown source '{kind}' (sequence, cameras)")
     if cfg.sequence is not None:
@@ -111,9 +113,89 @@ def summarise(result: Any, source: Any) -> list[str]:
         lines.append(faults)
     if getattr(source, "dropped_frames", None) is not None:  # a live source
         lines.append(source.live_report())
+        if hasattr(source, "latency_report"):
+            lines.append(source.latency_report())
     if getattr(source, "recorded_frames", None) is not None:
         lines.append(f"recorded: {source.recorded_frames} frames in {source.path}")
     return lines
+
+
+def _estimated(
+    writer: Any, live_source: Any, frame: Any, estimate: Any, viewer: Any, tracker: Any
+) -> None:
+    writer.write(frame.index, frame.timestamp, estimate)
+    if live_source is not None:
+        live_source.estimate_done(frame.index)  # before the viewer: latency is the tracker's
+    if viewer is not None:
+        viewer.log(frame, estimate, tracker)
+
+
+def open_viewer(cfg: Any, rig: Any) -> Any:
+    """The viewer of ``viewer=...`` (:class:`~cuetrack.viz.rerun_viewer.RerunViewer`), or None.
+
+    Nothing is imported for ``viewer=none``; ``viewer.save`` is checked like ``output``.
+    """
+    params: Any = cfg.get("viewer") or {}
+    kind = params.get("kind", "none")
+    if kind == "none":
+        return None
+    if kind != "rerun":
+        raise ConfigError(f"viewer.kind: unknown viewer '{kind}' (none, rerun)")
+    from cuetrack.viz.rerun_viewer import RerunViewer
+
+    save = None
+    if params.save is not None:
+        save = resolve_path(params.save)
+        if save.suffix != ".rrd":
+            raise ConfigError(f"viewer.save '{save}': a Rerun recording ends in .rrd")
+        if save.exists() and not cfg.overwrite:
+            raise ConfigError(
+                f"viewer.save '{save}' exists; choose another viewer.save= or pass overwrite=true"
+            )
+        if not save.parent.is_dir():
+            raise ConfigError(f"viewer.save '{save}': folder {save.parent} does not exist")
+    spawn = params.spawn if params.spawn is not None else save is None
+    return RerunViewer(
+        rig,
+        save=save,
+        spawn=bool(spawn),
+        images=bool(params.images),
+        jpeg_quality=int(params.jpeg_quality),
+        max_particles=int(params.max_particles),
+        trail_frames=int(params.trail_frames),
+    )
+
+
+def warm_up(tracker: Any, source: Any) -> None:
+    """Pay a tracker's one-off costs (compiled kernels loaded, cascades and models read, caches
+    built) before the cameras' clock starts: step it twice on a first frame, then reset it.
+
+    Without this the first live step takes seconds while the cameras keep delivering, and those
+    frames are dropped (52 of 180 of a 12 s run at 15 fps). The reset tracker starts from
+    nothing; its random stream has moved on, which matters little here: which frames a real-time
+    run gets depends on timing anyway.
+    """
+    import time
+
+    from cuetrack.interfaces import Frame
+
+    started = time.perf_counter()
+    frame = source.first_frame()
+    tracker.step(frame)
+    tracker.step(Frame(1, 1.0 / source.fps, frame.images))
+    tracker.reset()
+    log.info("tracker warmed up in %.1f s", time.perf_counter() - started)
+
+
+def write_live_summary(path: Path, source: Any, lines: list[str]) -> None:
+    """``live.json`` in the run folder: calibration, frames delivered / dropped, latency."""
+    import json
+    import os
+
+    summary = dict(source.live_summary(), summary=lines)
+    temporary = path.with_name(f".{path.name}.tmp")
+    temporary.write_text(json.dumps(summary, indent=2, allow_nan=True) + "\n")
+    os.replace(temporary, path)
 
 
 @contextlib.contextmanager
@@ -155,6 +237,10 @@ def _track(cfg: Any) -> None:
     source = open_source(cfg)
     out = output_path(cfg, run_dir)
     tracker = build_tracker_for(cfg, source.rig)
+    live = hasattr(source, "estimate_done")
+    viewer = open_viewer(cfg, source.rig)
+    if live and source.realtime:
+        warm_up(tracker, source)
     total = len(source) if hasattr(source, "__len__") else None
     if cfg.max_frames is not None and total is not None:
         total = min(total, int(cfg.max_frames))
@@ -169,18 +255,30 @@ def _track(cfg: Any) -> None:
         result = run_tracker(
             tracker,
             source,
-            on_estimate=lambda f, e: writer.write(f.index, f.timestamp, e),
+            on_estimate=lambda f, e: _estimated(
+                writer, source if live else None, f, e, viewer, tracker
+            ),
             max_frames=cfg.max_frames,
             progress=bar.update,
             camera_health=CameraHealthConfig(**cfg.camera_health),
         )
         if writer.n_rows == 0 and not result.interrupted:
             writer.open()  # no frames (max_frames=0): the header alone
+    except BaseException:
+        if viewer is not None:
+            viewer.abandon()
+        raise
     finally:
         writer.close()
+    recording = viewer.close() if viewer is not None else None
     bar.close()
-    for line in summarise(result, source):
+    lines = summarise(result, source)
+    for line in lines:
         print(line)
+    if live:
+        write_live_summary(run_dir / "live.json", source, lines)
+    if recording is not None:
+        print(f"viewer: {recording} (open it with: rerun {recording})")
     if result.interrupted:
         where = (
             f"the {writer.n_rows} rows so far are in {out}"

@@ -2,15 +2,22 @@
 
 One reader thread per camera grabs frames and stamps each with its capture time; the consumer
 (the tracking loop) pairs the cameras' frames by nearest capture time. In real-time mode each
-camera hands over through a one-frame buffer that a newer frame overwrites, so a slow tracker
-always gets the latest frames and never falls behind: the overwritten frames are counted in
-:attr:`CameraSource.dropped_frames`. Otherwise the buffers block the readers, and every frame is
-delivered.
+camera hands over through a buffer of ``buffer_frames`` frames; when it is full the oldest frame
+is replaced by the newest, so a slow tracker never falls further behind than the buffer, and the
+replaced frames are counted in :attr:`CameraSource.dropped_frames`. A tracker that keeps up on
+average loses nothing to a slow step now and then. Otherwise (``realtime=False``) the buffers
+block the readers, and every frame is delivered.
 
-Devices are camera indices (``0``), video files or stream URLs: cv2.VideoCapture opens all of
-them, which is how the live path is tested without cameras. Video files are stamped with their
-own media time (``CAP_PROP_POS_MSEC``); in real-time mode they are replayed on a clock at their
-frame rate, as a camera would deliver them.
+Devices are camera indices (``0``), video files, image folders or stream URLs. cv2.VideoCapture
+opens all but folders (read by :class:`ImageFolderCapture`, which behaves like a capture), so
+the live path is tested without cameras. Video files and image folders are stamped with their
+own media time (``CAP_PROP_POS_MSEC``, or frame / fps); in real-time mode they are replayed on a
+clock at their frame rate, as a camera would deliver them, and ``loop=True`` starts them over at
+their end (times go on increasing).
+
+Latency: every frame carries the moment its images were handed over (the camera delivered them,
+or the replay clock reached them); :meth:`CameraSource.estimate_done` records the time from that
+moment to the tracker's estimate (p50/p99/max in :meth:`CameraSource.latency_report`).
 """
 
 from __future__ import annotations
@@ -18,6 +25,7 @@ from __future__ import annotations
 import contextlib
 import logging
 import math
+import os
 import threading
 import time
 from collections import deque
@@ -33,6 +41,7 @@ import numpy as np
 from cuetrack.errors import ConfigError, DataError
 from cuetrack.geometry.rig import Rig
 from cuetrack.interfaces import Frame
+from cuetrack.io.live_config import DEFAULT_BUFFER_FRAMES
 
 log = logging.getLogger(__name__)
 
@@ -40,6 +49,10 @@ log = logging.getLogger(__name__)
 DEFAULT_FPS = 30.0
 # Frames each camera may queue when nothing is dropped (realtime=False): bounded memory.
 _QUEUE_FRAMES = 4
+# Frames delivered but not yet estimated whose hand-over time is kept (bounded memory).
+_MAX_PENDING_LATENCIES = 1000
+# Suffixes of the images an image folder device is read from.
+_IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff", ".ppm", ".pgm", ".webp")
 # How often blocked threads look at the stop flag, in seconds.
 _POLL_S = 0.05
 # How long closing waits for each reader thread to finish its current grab.
@@ -50,10 +63,12 @@ Device = int | str
 
 @dataclass(frozen=True)
 class _Grab:
-    """One camera frame: ``image`` (H, W, 3) uint8 BGR and its capture time ``t`` in seconds."""
+    """One camera frame: ``image`` (H, W, 3) uint8 BGR, its capture time ``t`` in seconds and
+    ``at``, the ``time.monotonic()`` at which the reader handed it over (for latency)."""
 
     image: np.ndarray
     t: float
+    at: float = 0.0
 
 
 class _End:
@@ -65,15 +80,15 @@ class _End:
 
 
 class _Channel:
-    """Hand-over from one reader thread to the consumer.
+    """Hand-over from one reader thread to the consumer: a FIFO of ``capacity`` frames.
 
-    ``overwrite=True``: one slot; a frame not yet taken is replaced by the newer one and counted
-    in :attr:`dropped`. ``overwrite=False``: a FIFO of ``capacity`` frames; the reader waits.
+    ``overwrite=True``: when full, the oldest frame not yet taken is dropped for the new one and
+    counted in :attr:`dropped`. ``overwrite=False``: when full, the reader waits.
     """
 
     def __init__(self, overwrite: bool, capacity: int) -> None:
         self.overwrite = overwrite
-        self.capacity = 1 if overwrite else capacity
+        self.capacity = max(1, int(capacity))
         self.dropped = 0
         self._items: deque[_Grab] = deque()
         self._end: _End | None = None
@@ -87,7 +102,7 @@ class _Channel:
             if self._closed:
                 return False
             if self.overwrite:
-                if self._items:
+                while len(self._items) >= self.capacity:
                     self._items.popleft()
                     self.dropped += 1
             else:
@@ -146,12 +161,69 @@ class _Channel:
 
 
 def _is_file(device: Device) -> bool:
+    """A video file or an image folder: frames with their own times, replayed on a clock."""
     return isinstance(device, str) and "://" not in device
 
 
 def _describe(device: Device, position: int) -> str:
     what = f"camera index {device}" if isinstance(device, int) else str(device)
     return f"{what} (source.devices[{position}])"
+
+
+class ImageFolderCapture:
+    """An image folder read like a ``cv2.VideoCapture``: its images in name order at ``fps``.
+
+    Only what the readers use: ``isOpened``, ``grab``, ``retrieve``, ``read``, ``get`` (frame
+    size, fps, frame count, position in ms), ``set(CAP_PROP_POS_FRAMES, 0)`` and ``release``.
+    An unreadable image is a failed ``retrieve`` (skipped, as a corrupt video frame is).
+    """
+
+    def __init__(self, folder: str | os.PathLike[str], fps: float) -> None:
+        self.folder = Path(folder)
+        self.files = sorted(
+            p for p in self.folder.iterdir() if p.suffix.lower() in _IMAGE_SUFFIXES and p.is_file()
+        )
+        self.fps = float(fps)
+        self.position = 0
+        self._pending: Path | None = None
+        first = cv2.imread(str(self.files[0]), cv2.IMREAD_COLOR) if self.files else None
+        self.size = (first.shape[1], first.shape[0]) if first is not None else (0, 0)
+
+    def isOpened(self) -> bool:  # noqa: N802 (cv2.VideoCapture's name)
+        return bool(self.files) and self.size != (0, 0)
+
+    def grab(self) -> bool:
+        if self.position >= len(self.files):
+            return False
+        self._pending = self.files[self.position]
+        self.position += 1
+        return True
+
+    def retrieve(self) -> tuple[bool, np.ndarray | None]:
+        image = cv2.imread(str(self._pending), cv2.IMREAD_COLOR) if self._pending else None
+        return image is not None, image
+
+    def read(self) -> tuple[bool, np.ndarray | None]:
+        return self.retrieve() if self.grab() else (False, None)
+
+    def get(self, prop: int) -> float:
+        values = {
+            cv2.CAP_PROP_FRAME_WIDTH: self.size[0],
+            cv2.CAP_PROP_FRAME_HEIGHT: self.size[1],
+            cv2.CAP_PROP_FPS: self.fps,
+            cv2.CAP_PROP_FRAME_COUNT: len(self.files),
+            cv2.CAP_PROP_POS_MSEC: 1000.0 * (self.position - 1) / self.fps,
+        }
+        return float(values.get(prop, 0.0))
+
+    def set(self, prop: int, value: float) -> bool:
+        if prop != cv2.CAP_PROP_POS_FRAMES:
+            return False
+        self.position = int(value)
+        return True
+
+    def release(self) -> None:
+        self._pending = None
 
 
 @contextlib.contextmanager
@@ -200,8 +272,17 @@ def open_capture(
         calibration's; one line naming the device.
     """
     label = _describe(device, position)
-    if _is_file(device) and not Path(device).is_file():
-        raise DataError(f"{label}: video file not found")
+    capture: Any
+    if _is_file(device) and Path(str(device)).is_dir():
+        capture = ImageFolderCapture(str(device), fps or DEFAULT_FPS)
+        if not capture.isOpened():
+            raise DataError(
+                f"{label}: an image folder without readable images "
+                f"({', '.join(_IMAGE_SUFFIXES[:3])}, ...)"
+            )
+        return _checked_size(capture, label, width, height)
+    if _is_file(device) and not Path(str(device)).is_file():
+        raise DataError(f"{label}: video file or image folder not found")
     with _quiet_opencv():
         capture = cv2.VideoCapture(device)
         if not capture.isOpened():
@@ -223,6 +304,10 @@ def open_capture(
                 capture.set(cv2.CAP_PROP_FPS, float(fps))
             # Drivers that honour it then hold no stale frames behind the one being grabbed.
             capture.set(cv2.CAP_PROP_BUFFERSIZE, 1)
+    return _checked_size(capture, label, width, height)
+
+
+def _checked_size(capture: Any, label: str, width: int, height: int) -> Any:
     actual = (
         int(round(capture.get(cv2.CAP_PROP_FRAME_WIDTH))),
         int(round(capture.get(cv2.CAP_PROP_FRAME_HEIGHT))),
@@ -246,11 +331,15 @@ def _capture_fps(capture: cv2.VideoCapture) -> float | None:
 
 
 class _Reader(threading.Thread):
-    """Grabs frames from one capture into one channel until stopped or the stream ends."""
+    """Grabs frames from one capture into one channel until stopped or the stream ends.
+
+    With ``loop`` a file that ends starts over (``CAP_PROP_POS_FRAMES`` 0); its times go on from
+    the last one plus a frame period.
+    """
 
     def __init__(
         self,
-        capture: cv2.VideoCapture,
+        capture: Any,
         channel: _Channel,
         label: str,
         size: tuple[int, int],
@@ -260,6 +349,7 @@ class _Reader(threading.Thread):
         fps: float,
         frame_timeout_s: float,
         stop: threading.Event,
+        loop: bool = False,
     ) -> None:
         super().__init__(name=f"cuetrack-camera {label}", daemon=True)
         self.capture = capture
@@ -272,7 +362,10 @@ class _Reader(threading.Thread):
         self.fps = fps
         self.frame_timeout_s = frame_timeout_s
         self.stop = stop
+        self.loop = loop
         self.grabbed = 0
+        self._offset = 0.0  # media time at which the current pass of a looped file started
+        self._in_pass = 0  # frames grabbed in the current pass
 
     def run(self) -> None:
         try:
@@ -289,6 +382,8 @@ class _Reader(threading.Thread):
         previous_t = -math.inf
         while not self.stop.is_set():
             if not self.capture.grab():
+                if self.is_file and self.loop and self._in_pass > 0 and self._rewind(previous_t):
+                    continue
                 if self.is_file:
                     return _End(f"{self.label}: end of video after {self.grabbed} frames", False)
                 # A camera can miss a frame; only a long silence ends the session.
@@ -302,6 +397,7 @@ class _Reader(threading.Thread):
                 continue
             grabbed_at = time.monotonic()
             last_good = grabbed_at
+            self._in_pass += 1
             t = self._timestamp(grabbed_at, previous_t)
             ok, image = self.capture.retrieve()
             if not ok or image is None:
@@ -310,18 +406,28 @@ class _Reader(threading.Thread):
             if self.paced and not self._wait_until(self.start_time + t):
                 return None
             previous_t = t
-            if not self.channel.put(_Grab(image, t)):
+            # Handed over: a camera's frame when the driver gave it, a file's when its time came.
+            at = time.monotonic() if self.is_file else grabbed_at
+            if not self.channel.put(_Grab(image, t, at)):
                 return None
             self.grabbed += 1
         return None
+
+    def _rewind(self, previous_t: float) -> bool:
+        """Start a looped file over; False if it cannot seek back."""
+        if not self.capture.set(cv2.CAP_PROP_POS_FRAMES, 0):
+            return False
+        self._offset = previous_t + 1.0 / self.fps
+        self._in_pass = 0
+        return True
 
     def _timestamp(self, grabbed_at: float, previous_t: float) -> float:
         """Capture time in seconds since the session started."""
         if not self.is_file:
             return grabbed_at - self.start_time
-        t = float(self.capture.get(cv2.CAP_PROP_POS_MSEC)) / 1000.0
+        t = self._offset + float(self.capture.get(cv2.CAP_PROP_POS_MSEC)) / 1000.0
         if not (math.isfinite(t) and t > previous_t):  # a container without usable timestamps
-            t = self.grabbed / self.fps
+            t = self._offset + (self._in_pass - 1) / self.fps
         return t
 
     def _checked(self, image: np.ndarray) -> np.ndarray:
@@ -362,19 +468,25 @@ class CameraSource:
     Parameters
     ----------
     devices : sequence of int or str
-        One per camera of ``rig``, in rig order: camera indices, video files or stream URLs. Do
-        not mix video files with cameras (their clocks differ).
+        One per camera of ``rig``, in rig order: camera indices, video files, image folders or
+        stream URLs. Do not mix files or folders with cameras (their clocks differ).
     rig : Rig
         The cameras' calibration; each device must deliver its camera's image size (cameras are
         asked for it).
     realtime : bool
-        True: one-frame buffers, so a slow consumer gets the latest frames and the ones it had
-        no time for are dropped (:attr:`dropped_frames`); video files are replayed on a clock.
-        False: every frame is delivered (the readers wait for the consumer).
+        True: buffers of ``buffer_frames``, so a slow consumer gets recent frames and the ones it
+        had no time for are dropped (:attr:`dropped_frames`); video files and image folders are
+        replayed on a clock. False: every frame is delivered (the readers wait for the consumer).
+    buffer_frames : int
+        Real-time mode: frames each camera may hold for the consumer before the oldest is dropped.
+        1 always hands over the newest frame (lowest latency; any slow step loses frames).
+    loop : bool
+        Video files and image folders start over at their end (the session runs until stopped).
     max_skew_s : float, optional
         Largest spread of capture times paired into one frame; default half the frame period.
     fps, fourcc : optional
-        Frame rate and pixel format (``"MJPG"``) requested from cameras.
+        Frame rate and pixel format (``"MJPG"``) requested from cameras; ``fps`` is also the rate
+        of image folders (default 30).
     frame_timeout_s : float
         A camera silent this long ends the session.
     name : str, optional
@@ -396,6 +508,11 @@ class CameraSource:
     grabbed_frames : tuple of int
         Frames each camera grabbed and handed over: after a stream ended, every one of them was
         delivered, dropped or unpaired.
+    latencies_s : list of float
+        Per frame passed to :meth:`estimate_done`: seconds from the hand-over of its images (the
+        earliest of its cameras') to the estimate.
+    calibration : Path or None
+        Where ``rig`` was read from (set by :func:`open_camera_source`), for the start line.
     """
 
     def __init__(
@@ -409,6 +526,8 @@ class CameraSource:
         fourcc: str | None = None,
         frame_timeout_s: float = 5.0,
         name: str | None = None,
+        buffer_frames: int = DEFAULT_BUFFER_FRAMES,
+        loop: bool = False,
     ) -> None:
         self.devices = tuple(normalise_device(d) for d in devices)
         if len(self.devices) < 2:
@@ -429,6 +548,19 @@ class CameraSource:
             raise ConfigError(f"source.frame_timeout_s: must be positive, got {frame_timeout_s}")
         if fps is not None and not (math.isfinite(fps) and fps > 0):
             raise ConfigError(f"source.fps: must be positive, got {fps}")
+        if (
+            isinstance(buffer_frames, bool)
+            or not isinstance(buffer_frames, int)
+            or buffer_frames < 1
+        ):
+            raise ConfigError(
+                f"source.buffer_frames: must be a whole number >= 1, got {buffer_frames!r}"
+            )
+        if loop and not all(files):
+            raise ConfigError("source.loop: only video files and image folders can loop")
+        self.buffer_frames = int(buffer_frames)
+        self.loop = bool(loop)
+        self.calibration: Path | None = None
         self.rig = rig
         self.realtime = bool(realtime)
         self.timestamps_are_media_time = all(files)
@@ -444,6 +576,8 @@ class CameraSource:
         self.unpaired_frames = 0
         self.grabbed_frames: tuple[int, ...] = (0,) * len(self.devices)
         self.end_reason: str | None = None
+        self.latencies_s: list[float] = []
+        self._handed_over: dict[int, float] = {}  # frame index -> hand-over time, until estimated
 
     def _default_name(self) -> str:
         if self.timestamps_are_media_time:
@@ -478,6 +612,100 @@ class CameraSource:
             f"(no partner within {1000 * self.max_skew_s:.0f} ms)"
         )
 
+    def estimate_done(self, index: int) -> None:
+        """Record that the estimate of delivered frame ``index`` is ready (for the latency)."""
+        handed_over = self._handed_over.pop(index, None)
+        if handed_over is not None:
+            self.latencies_s.append(time.monotonic() - handed_over)
+
+    def latency_ms(self) -> dict[str, float]:
+        """``{"p50", "p99", "max"}`` capture-to-estimate latency in ms (NaN without frames)."""
+        if not self.latencies_s:
+            return {"p50": math.nan, "p99": math.nan, "max": math.nan}
+        ms = 1000.0 * np.asarray(self.latencies_s)
+        p50, p99 = np.percentile(ms, [50, 99])
+        return {"p50": float(p50), "p99": float(p99), "max": float(ms.max())}
+
+    def latency_report(self) -> str:
+        """One line: capture-to-estimate latency over the frames estimated."""
+        if not self.latencies_s:
+            return "latency: no frame estimated"
+        ms = self.latency_ms()
+        buffer = (
+            f"buffer {self.buffer_frames} frames = {1000 * self.buffer_frames / self.fps:.0f} ms"
+            if self.realtime
+            else "realtime=false"
+        )
+        return (
+            f"latency (capture to estimate): p50 {ms['p50']:.0f} ms, p99 {ms['p99']:.0f} ms, "
+            f"max {ms['max']:.0f} ms over {len(self.latencies_s)} frames ({buffer})"
+        )
+
+    def live_summary(self) -> dict[str, Any]:
+        """What the last iteration did, for the run folder's ``live.json``."""
+        return {
+            "calibration": None if self.calibration is None else str(self.calibration),
+            "baseline_m": self.baseline_m(),
+            "devices": [str(d) for d in self.devices],
+            "fps": self.fps,
+            "realtime": self.realtime,
+            "buffer_frames": self.buffer_frames,
+            "loop": self.loop,
+            "delivered_frames": self.delivered_frames,
+            "dropped_frames": self.dropped_frames,
+            "unpaired_frames": self.unpaired_frames,
+            "grabbed_frames": list(self.grabbed_frames),
+            "latency_ms": self.latency_ms(),
+            "estimated_frames": len(self.latencies_s),
+            "end_reason": self.end_reason,
+        }
+
+    def baseline_m(self) -> float:
+        """Distance between the centres of the first two cameras, metres."""
+        return float(np.linalg.norm(self.rig.camera_centre(1) - self.rig.camera_centre(0)))
+
+    def start_line(self) -> str:
+        """The line printed when a live run starts: which calibration and which devices."""
+        where = str(self.calibration) if self.calibration is not None else "(given in Python)"
+        cameras = self.rig.cameras
+        sizes = sorted({f"{c.width}x{c.height}" for c in cameras})
+        mode = (
+            f"real time, buffer {self.buffer_frames} frames"
+            if self.realtime
+            else "every frame (realtime=false)"
+        )
+        return (
+            f"calibration {where}: {self.rig.n_cameras} cameras ({', '.join(sizes)}), baseline "
+            f"{self.baseline_m():.3f} m; devices {', '.join(str(d) for d in self.devices)} at "
+            f"{self.fps:g} fps, {mode}{', looped' if self.loop else ''}"
+        )
+
+    def first_frame(self) -> Frame:
+        """One frame from every device, before the session starts (to warm a tracker up).
+
+        Video files and image folders are read through captures of their own, so the session
+        still starts at their first frame; cameras give their current frame.
+        """
+        fps, fourcc = self._request
+        images = []
+        for position, (device, camera) in enumerate(zip(self.devices, self.rig.cameras)):
+            own = _is_file(device)
+            if own:
+                capture = open_capture(device, position, camera.width, camera.height, fps, fourcc)
+            else:
+                if self._captures is None:
+                    self._captures = self._open_all()
+                capture = self._captures[position]
+            try:
+                ok, image = capture.read()
+            finally:
+                if own:
+                    capture.release()
+            if not ok or image is None:
+                raise DataError(f"{self._labels[position]}: delivers no frame")
+            images.append(image if image.ndim == 3 else cv2.cvtColor(image, cv2.COLOR_GRAY2BGR))
+        return Frame(0, 0.0, tuple(images))
+
     def close(self) -> None:
         """Release captures opened but not used by an iteration. Idempotent."""
         if self._captures is not None:
@@ -501,8 +729,11 @@ class CameraSource:
         self._captures = None  # the readers own (and release) them now
         self.delivered_frames = self.dropped_frames = self.unpaired_frames = 0
         self.end_reason = None
+        self.latencies_s = []
+        self._handed_over = {}
         stop = threading.Event()
-        channels = [_Channel(self.realtime, _QUEUE_FRAMES) for _ in captures]
+        capacity = self.buffer_frames if self.realtime else _QUEUE_FRAMES
+        channels = [_Channel(self.realtime, capacity) for _ in captures]
         start = time.monotonic()
         readers = [
             _Reader(
@@ -516,6 +747,7 @@ class CameraSource:
                 fps=self.fps,
                 frame_timeout_s=self.frame_timeout_s,
                 stop=stop,
+                loop=self.loop,
             )
             for capture, channel, label, camera in zip(
                 captures, channels, self._labels, self.rig.cameras
@@ -561,6 +793,9 @@ class CameraSource:
             times = np.array([g.t for g in grabs])
             if times.max() - times.min() <= self.max_skew_s:
                 heads = [None] * len(channels)
+                self._handed_over[self.delivered_frames] = min(g.at for g in grabs)
+                if len(self._handed_over) > _MAX_PENDING_LATENCIES:  # nobody calls estimate_done
+                    self._handed_over.pop(next(iter(self._handed_over)))
                 self.delivered_frames += 1
                 # Running totals, so a consumer can show them while the session goes on.
                 self.dropped_frames = sum(channel.dropped for channel in channels)
@@ -585,13 +820,11 @@ class CameraSource:
 
 def _calibration_path(value: Any, resolve: Callable[[str], Path]) -> Path:
     if value is None:
-        path = resolve("calibration.yml")
-        if not path.exists():
-            raise ConfigError(
-                f"source.calibration: not given and no calibration.yml in {path.parent}; pass "
-                "source.calibration=PATH (calibration.yml or caliscope camera_array.toml)"
-            )
-        return path
+        # Never guessed (a calibration.yml left in the current folder is often another rig's).
+        raise ConfigError(
+            "source.calibration is required for live cameras: pass source.calibration=PATH "
+            "(the calibration.yml written by cuetrack-calibrate, or caliscope's camera_array.toml)"
+        )
     path = resolve(str(value))
     if not path.exists():
         raise ConfigError(f"source.calibration: '{path}' not found")
@@ -603,8 +836,8 @@ def open_camera_source(
 ) -> CameraSource:
     """A :class:`CameraSource` from the ``source=cameras`` config (:class:`CameraSourceConfig`).
 
-    ``resolve`` turns the user's relative paths (calibration, video files) into absolute ones,
-    e.g. relative to the directory the command started in.
+    ``resolve`` turns the user's relative paths (calibration, video files, image folders) into
+    absolute ones, e.g. relative to the directory the command started in.
     """
     from cuetrack.io.calibration import load_rig
 
@@ -612,8 +845,8 @@ def open_camera_source(
     cameras = list(params.cameras) if params.cameras is not None else None
     rig = load_rig(calibration, cameras)
     devices = [normalise_device(d) for d in params.devices]
-    devices = [str(resolve(d)) if _is_file(d) else d for d in devices]
-    return CameraSource(
+    devices = [str(resolve(str(d))) if _is_file(d) else d for d in devices]
+    source = CameraSource(
         devices,
         rig,
         realtime=bool(params.realtime),
@@ -621,4 +854,8 @@ def open_camera_source(
         fps=None if params.fps is None else float(params.fps),
         fourcc=params.fourcc,
         frame_timeout_s=float(params.frame_timeout_s),
+        buffer_frames=int(params.buffer_frames),
+        loop=bool(params.loop),
     )
+    source.calibration = calibration
+    return source

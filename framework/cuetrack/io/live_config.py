@@ -5,7 +5,9 @@ and ``schema/source/cameras``, so ``source=cameras`` picks the live option and
 ``source.devices=[0,1]`` sets one of its typed fields::
 
     cuetrack-track source=cameras source.devices=[0,1] source.calibration=calibration.yml
-    cuetrack-track source=cameras 'source.devices=[left.avi,right.avi]' source.realtime=false
+    cuetrack-track source=cameras 'source.devices=[left.avi,right.avi]' source.calibration=c.yml
+    cuetrack-track source=cameras 'source.devices=[left/,right/]' source.fps=15 source.loop=true \\
+        source.calibration=calibration.yml
 
 No heavy imports here: this module is imported whenever the schemas are stored.
 """
@@ -16,6 +18,9 @@ from dataclasses import dataclass, field
 from typing import Any, Optional
 
 from hydra.core.config_store import ConfigStore
+
+#: Real-time mode: frames each camera may buffer before the oldest is dropped (``buffer_frames``).
+DEFAULT_BUFFER_FRAMES = 5
 
 
 @dataclass
@@ -35,25 +40,35 @@ class CameraSourceConfig:
         ``cameras``.
     devices : list of int or str
         One entry per camera, in rig order (left first): an int is a camera index (``0`` opens
-        ``/dev/video0`` on Linux), a string a video file (relative to the directory the command
-        started in) or a stream URL (``rtsp://...``). Video files go through the same capture
-        code as cameras, which is how the live path is tested.
-    calibration : str or None
-        The rig: ``calibration.yml`` (OpenCV YAML) or caliscope's ``camera_array.toml`` (any
-        registered calibration loader). None: ``calibration.yml`` in the directory the command
-        started in.
+        ``/dev/video0`` on Linux), a string a video file or an image folder (relative to the
+        directory the command started in; images in name order) or a stream URL
+        (``rtsp://...``). Files and folders stand in for cameras: in real time they are replayed
+        at their frame rate through the same reader code as cameras.
+    calibration : str
+        Required: the rig, ``calibration.yml`` (OpenCV YAML) or caliscope's
+        ``camera_array.toml`` (any registered calibration loader). Never guessed: a run without
+        it is a one-line error.
     cameras : list of int or None
         Which cameras of the calibration the devices are (calibration ids, in device order);
         None: all of them, and there must be as many as devices.
     realtime : bool
-        True: never fall behind the cameras; a frame the tracker had no time for is dropped (and
-        counted). With video files this replays them on a clock at their frame rate. False:
-        deliver every frame, however slow the tracker (video files: as fast as it goes).
+        True: never fall behind the cameras by more than ``buffer_frames``; a frame the tracker
+        had no time for is dropped (and counted). Video files and image folders are replayed on
+        a clock at their frame rate. False: deliver every frame, however slow the tracker (files:
+        as fast as it goes).
+    buffer_frames : int
+        Real time: frames each camera may hold while the tracker is busy before the oldest is
+        dropped; absorbs a slow step now and then, at the cost of up to this many frame periods
+        of latency. 1: always the newest frame.
+    loop : bool
+        Video files and image folders start over at their end (stop with Ctrl-C or
+        ``max_frames``).
     max_skew_s : float or None
         Largest capture-time difference of two frames paired into one time step; None: half the
         frame period.
     fps : float or None
-        Frame rate to request from the cameras (None: the driver's default).
+        Frame rate to request from the cameras (None: the driver's default), and the frame rate
+        of image folders (None: 30).
     fourcc : str or None
         Pixel format to request, e.g. ``MJPG`` (many USB cameras reach their full frame rate
         only with it).
@@ -66,6 +81,8 @@ class CameraSourceConfig:
     calibration: Optional[str] = None
     cameras: Optional[list[int]] = None
     realtime: bool = True
+    buffer_frames: int = DEFAULT_BUFFER_FRAMES
+    loop: bool = False
     max_skew_s: Optional[float] = None
     fps: Optional[float] = None
     fourcc: Optional[str] = None

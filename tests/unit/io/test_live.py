@@ -253,7 +253,12 @@ def test_config_group_selects_cameras_and_builds_the_source(videos, tmp_path):
     assert len(list(source)) == N_FRAMES
     # relative paths resolve against the caller's directory
     relative = _compose(
-        ["source=cameras", "source.devices=[cam_left.avi,cam_right.avi]", "source.realtime=false"]
+        [
+            "source=cameras",
+            "source.devices=[cam_left.avi,cam_right.avi]",
+            "source.calibration=calibration.yml",
+            "source.realtime=false",
+        ]
     )
     source = open_camera_source(relative.source, resolve=lambda p: left.parent / p)
     assert source.devices == (str(left), str(right))
@@ -262,9 +267,10 @@ def test_config_group_selects_cameras_and_builds_the_source(videos, tmp_path):
 def test_config_errors_are_one_line(videos, tmp_path):
     left, right, _ = videos
     cfg = _compose(["source=cameras", f"source.devices=[{left},{right}]"])
-    with pytest.raises(ConfigError, match="source.calibration") as err:
-        open_camera_source(cfg.source, resolve=lambda p: tmp_path / "empty" / p)
-    assert "calibration.yml" in _one_line(err.value)
+    # required, never guessed: not even from a calibration.yml where the paths resolve
+    with pytest.raises(ConfigError, match="source.calibration is required") as err:
+        open_camera_source(cfg.source, resolve=lambda p: left.parent / p)
+    assert "source.calibration=PATH" in _one_line(err.value)
     cfg = _compose(
         [
             "source=cameras",
@@ -302,3 +308,82 @@ def test_a_stream_is_stamped_by_the_clock_and_ends_when_it_falls_silent(videos, 
     assert any("no frame for 0.3 s" in r.getMessage() for r in caplog.records)
     assert 2 * len(frames) + source.dropped_frames + source.unpaired_frames == 2 * N_FRAMES
     assert reader_threads() == []
+
+
+def write_image_folder(folder: Path, n_frames: int, camera: int) -> Path:
+    """Frames of :func:`write_video` as PNG files ``000000.png ...`` (lossless)."""
+    folder.mkdir(parents=True, exist_ok=True)
+    for k in range(n_frames):
+        image = np.full((HEIGHT, WIDTH, 3), 40, np.uint8)
+        image[:48, :48] = 10 * k
+        image[:48, -48:] = 100 + 100 * camera
+        cv2.imwrite(str(folder / f"{k:06d}.png"), image)
+    return folder
+
+
+def test_image_folders_stand_in_for_cameras_on_their_clock(tmp_path):
+    n, fps = 12, 40.0
+    left = write_image_folder(tmp_path / "left", n, camera=0)
+    right = write_image_folder(tmp_path / "right", n, camera=1)
+    (left / "notes.txt").write_text("not an image")  # ignored
+    source = CameraSource([str(left), str(right)], live_rig(), realtime=True, fps=fps)
+    assert source.fps == fps and source.name == "left+right"
+    started = time.monotonic()
+    frames = list(source)
+    elapsed = time.monotonic() - started
+    assert elapsed >= 0.9 * (n - 1) / fps  # paced: not faster than the folder's frame rate
+    assert [[decode_frame(i) for i in f.images] for f in frames] == [
+        [(k, 0), (k, 1)] for k in range(n)
+    ]
+    np.testing.assert_allclose([f.timestamp for f in frames], np.arange(n) / fps)
+    assert source.dropped_frames == 0
+    empty = tmp_path / "empty"
+    empty.mkdir()
+    with pytest.raises(DataError, match="without readable images"):
+        CameraSource([str(left), str(empty)], live_rig(), fps=fps)
+
+
+def test_loop_starts_files_over_with_increasing_times(videos):
+    left, right, _ = videos
+    source = CameraSource([str(left), str(right)], live_rig(), realtime=False, loop=True)
+    frames = []
+    for frame in source:
+        frames.append(frame)
+        if len(frames) == 2 * N_FRAMES + 5:
+            break
+    decoded = [decode_frame(f.images[0])[0] for f in frames]
+    assert decoded == [i % N_FRAMES for i in range(len(frames))]
+    np.testing.assert_allclose([f.timestamp for f in frames], np.arange(len(frames)) / FPS)
+    assert reader_threads() == []
+    with pytest.raises(ConfigError, match="source.loop"):
+        CameraSource([0, 1], live_rig(), loop=True)
+
+
+def test_a_slow_step_now_and_then_loses_nothing_with_the_buffer(tmp_path):
+    # A consumer that keeps up on average (a quarter period per frame) but takes three frame
+    # periods once: a one-frame buffer loses frames there, the default buffer does not.
+    left, right, _ = write_videos(tmp_path, n_frames=16, fps=40.0)
+    counts = {}
+    for buffer in (1, 5):
+        source = CameraSource([str(left), str(right)], live_rig(), buffer_frames=buffer)
+        for frame in source:
+            time.sleep((3.0 if frame.index == 4 else 0.25) / 40.0)
+            source.estimate_done(frame.index)
+        counts[buffer] = (source.delivered_frames, source.dropped_frames, source.latencies_s)
+    assert counts[1][1] > 0
+    delivered, dropped, latencies = counts[5]
+    assert (delivered, dropped) == (16, 0)
+    assert len(latencies) == 16 and min(latencies) >= 0
+    # the slow step delays the frames queued behind it by up to its length
+    assert max(latencies) >= 2.0 / 40.0
+    with pytest.raises(ConfigError, match="buffer_frames"):
+        CameraSource([str(left), str(right)], live_rig(), buffer_frames=0)
+
+
+def test_first_frame_leaves_the_session_at_the_start(videos):
+    left, right, _ = videos
+    source = CameraSource([str(left), str(right)], live_rig(), realtime=False)
+    first = source.first_frame()
+    assert [decode_frame(i) for i in first.images] == [(0, 0), (0, 1)]
+    assert [decode_frame(f.images[0])[0] for f in source] == list(range(N_FRAMES))
+    assert "baseline 0.200 m" in source.start_line()
