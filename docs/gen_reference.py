@@ -31,7 +31,7 @@ COMMANDS = {
     "simulate": "cuetrack-simulate",
     "calibrate": "cuetrack-calibrate",
 }
-GROUPS_DOCUMENTED_APART = ("tracker", "scenario", "source", "hydra")
+GROUPS_DOCUMENTED_APART = ("tracker", "scenario", "source", "viewer", "hydra")
 ENVIRONMENT = [
     (
         "CUETRACK_RUNS_DIR",
@@ -349,6 +349,10 @@ def _generate(registry: Any) -> str:
             s: compose(config_name="track", overrides=[f"source={s}"]).source
             for s in yaml_options("source")
         }
+        viewer_cfgs = {
+            v: compose(config_name="track", overrides=[f"viewer={v}"]).viewer
+            for v in yaml_options("viewer")
+        }
         hydra_run = compose(config_name="track", return_hydra_config=True).hydra
     GlobalHydra.instance().clear()
 
@@ -360,7 +364,7 @@ def _generate(registry: Any) -> str:
                 values.append(str(node.get("_name")))
             elif group == "scenario" and node is not None:
                 values.append(str(node.get("name")))
-            elif group == "source" and node is not None:
+            elif group in ("source", "viewer") and node is not None:
                 values.append(str(node.get("kind")))
             else:
                 values.append("-")
@@ -370,6 +374,7 @@ def _generate(registry: Any) -> str:
         f"| `tracker` | {', '.join(f'`{t}`' for t in trackers)} (every registered tracker) | {default_in('tracker')} |",
         f"| `scenario` | {', '.join(f'`{s}`' for s in yaml_options('scenario'))} | {default_in('scenario')} |",
         f"| `source` | {', '.join(f'`{s}`' for s in yaml_options('source'))} (`cuetrack-track` only) | {default_in('source')} |",
+        f"| `viewer` | {', '.join(f'`{s}`' for s in yaml_options('viewer'))} (`cuetrack-track` only) | {default_in('viewer')} |",
         f"| `experiment` | {', '.join(f'`{s}`' for s in yaml_options('experiment'))} (`cuetrack-eval` only) | - / `null` / - |",
         "| `hydra/launcher` | `basic` (Hydra's), `joblib` (hydra-joblib-launcher), `submitit_slurm`, `submitit_local` (hydra-submitit-launcher), `ray` (hydra-ray-launcher) | `basic` |",
         "",
@@ -389,6 +394,11 @@ def _generate(registry: Any) -> str:
     for source, node in source_cfgs.items():
         out += [f"### `source={source}`", "", first_comment("source", source), ""]
         out += _table(rows(node, prefix="source."))
+        out.append("")
+    out += ["## `viewer` (`cuetrack-track`)", ""]
+    for viewer, node in viewer_cfgs.items():
+        out += [f"### `viewer={viewer}`", "", first_comment("viewer", viewer), ""]
+        out += _table(rows(node, prefix="viewer."))
         out.append("")
     from cuetrack.sim.schema import ScenarioConfig
 

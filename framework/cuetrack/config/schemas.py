@@ -42,6 +42,8 @@ class TrackConfig:
     camera_health : CameraHealthConfig
         Thresholds of the check that treats a black, blank or frozen camera as unobserved
         (cuetrack.io.camera_health): ``camera_health.enabled=false`` turns it off.
+    viewer : NoViewerConfig or RerunViewerConfig
+        Config group ``viewer`` (cuetrack.viz.rerun_config): ``none`` (default) or ``rerun``.
     """
 
     tracker: Any = None
@@ -56,6 +58,7 @@ class TrackConfig:
     source: Any = None
     record: Any = None
     camera_health: CameraHealthConfig = field(default_factory=CameraHealthConfig)
+    viewer: Any = None
 
 
 def store_command_schemas() -> None:
@@ -65,6 +68,9 @@ def store_command_schemas() -> None:
     from cuetrack.io.live_config import store_source_schemas
 
     store_source_schemas(cs)
+    from cuetrack.viz.rerun_config import store_viewer_schemas
+
+    store_viewer_schemas(cs)
     from cuetrack.calib.config import store_calibrate_schema
     from cuetrack.sim.schema import store_schemas as store_simulate_schemas
 

@@ -220,6 +220,15 @@ class ParticleFilterTracker:
     def phase(self) -> str:
         return "detecting" if self.states is None else "tracking"
 
+    def particle_cloud(self) -> tuple[np.ndarray, np.ndarray] | None:
+        """Read-only ``(states (N, 7), weights (N,))`` after the last step, weights summing to 1;
+        None while detecting. For viewers and diagnostics: the arrays cannot be written."""
+        if self.states is None or self.log_weights is None:
+            return None
+        states, weights = self.states.view(), np.exp(self.log_weights)
+        states.flags.writeable = weights.flags.writeable = False
+        return states, weights
+
     # -- steps ---------------------------------------------------------------------------------
 
     def step(self, frame: Frame) -> Estimate:
