@@ -22,6 +22,7 @@ GROUP_USERS = {
     "tracker": ("track", "eval"),
     "scenario": ("track", "eval", "simulate"),
     "source": ("track",),
+    "viewer": ("track",),
     "experiment": ("eval",),
     "hydra/launcher": ("track", "eval", "simulate", "calibrate"),
 }
