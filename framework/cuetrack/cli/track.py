@@ -193,6 +193,7 @@ def write_live_summary(path: Path, source: Any, lines: list[str]) -> None:
     import os
 
     summary = dict(source.live_summary(), summary=lines)
+    path.parent.mkdir(parents=True, exist_ok=True)
     temporary = path.with_name(f".{path.name}.tmp")
     temporary.write_text(json.dumps(summary, indent=2, allow_nan=True) + "\n")
     os.replace(temporary, path)
@@ -238,9 +239,9 @@ def _track(cfg: Any) -> None:
     out = output_path(cfg, run_dir)
     tracker = build_tracker_for(cfg, source.rig)
     live = hasattr(source, "estimate_done")
-    viewer = open_viewer(cfg, source.rig)
     if live and source.realtime:
         warm_up(tracker, source)
+    viewer = open_viewer(cfg, source.rig)  # last: a failure before the run leaves no recording
     total = len(source) if hasattr(source, "__len__") else None
     if cfg.max_frames is not None and total is not None:
         total = min(total, int(cfg.max_frames))
