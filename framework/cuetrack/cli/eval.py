@@ -37,30 +37,76 @@ from cuetrack.cli.common import cli_entry
 _INFO_FLAGS = ("--help", "-h", "--hydra-help", "--info", "-i", "--cfg", "-c", "--shell-completion")
 
 
+def _show(values: dict[str, Any], key: str, scale: float = 1.0, unit: str = "") -> str:
+    value = values.get(key)
+    if value is None or not math.isfinite(value):
+        return "n/a"
+    return f"{scale * value:.1f}{unit}"
+
+
+def summary_line(values: dict[str, Any]) -> str:
+    """The line a job prints: what ran, its errors, coverage, false-track time and speed."""
+
+    def show(key: str, scale: float = 1.0, unit: str = "") -> str:
+        return _show(values, key, scale, unit)
+
+    parts = [
+        f"mean error {show('mean_error_cm', unit=' cm')}",
+        f"median {show('median_error_cm', unit=' cm')}",
+        f"p95 {show('p95_error_cm', unit=' cm')}",
+        f"capped {show('capped_error_cm', unit=' cm')}",
+        f"coverage {show('coverage', 100.0, ' %')}",
+    ]
+    if values.get("visible_coverage") is not None:
+        parts.append(f"visible {show('visible_coverage', 100.0, ' %')}")
+    if values.get("has_groundtruth"):
+        parts.append(
+            f"false track {show('false_track_s', unit=' s')} "
+            f"({show('false_track_share', 100.0, ' %')} of tracking)"
+        )
+    if values.get("n_invalid"):
+        parts.append(f"{int(values['n_invalid'])} invalid frames")
+    return (
+        f"{values['tracker']} on {values['sequence']} (seed {values['seed']}): "
+        f"{', '.join(parts)}, {show('fps')} frames/s"
+    )
+
+
 def evaluate(cfg: Any) -> None:
-    """The Hydra task: run one job into its run folder."""
+    """The Hydra task: run one job into its run folder.
+
+    In a multirun a failing job fails alone: its status.json says why, one line goes to stderr,
+    and the sweep goes on (the report marks the job; the command exits 1 at the end).
+    """
     from hydra.core.hydra_config import HydraConfig
+    from hydra.types import RunMode
 
     from cuetrack.evaluation.job import METRICS_FILE, run_eval_job
+    from cuetrack.evaluation.status import error_line, read_sweep
 
     hydra_cfg = HydraConfig.get()
     run_dir = Path(hydra_cfg.runtime.output_dir)
-    values = run_eval_job(cfg, run_dir, overrides=list(hydra_cfg.overrides.task))
+    multirun = hydra_cfg.mode == RunMode.MULTIRUN
+    sweep_id = job_num = None
+    if multirun:
+        sweep_id = (read_sweep(Path(str(hydra_cfg.sweep.dir))) or {}).get("sweep_id")
+        job_num = int(hydra_cfg.job.num)
+    try:
+        values = run_eval_job(
+            cfg,
+            run_dir,
+            overrides=list(hydra_cfg.overrides.task),
+            sweep_id=sweep_id,
+            job_num=job_num,
+        )
+    except Exception as exc:
+        if not multirun:
+            raise
+        print(f"cuetrack: job {job_num} failed: {error_line(exc)} [{run_dir}]", file=sys.stderr)
+        return
     if "skipped" in values:
         return
-
-    def show(key: str, scale: float = 1.0, unit: str = "") -> str:
-        value = values.get(key)
-        if value is None or not math.isfinite(value):
-            return "n/a"
-        return f"{scale * value:.1f}{unit}"
-
-    print(
-        f"{values['tracker']} on {values['sequence']} (seed {values['seed']}): "
-        f"mean error {show('mean_error_cm', unit=' cm')}, median {show('median_error_cm', unit=' cm')}, "
-        f"p95 {show('p95_error_cm', unit=' cm')}, coverage {show('coverage', 100.0, ' %')}, "
-        f"{show('fps')} frames/s -> {run_dir / METRICS_FILE}"
-    )
+    print(f"{summary_line(values)} -> {run_dir / METRICS_FILE}")
     if values.get("interrupted"):
         print(f"cuetrack: interrupted; partial results in {run_dir}", file=sys.stderr)
         sys.exit(130)
@@ -73,6 +119,7 @@ def main(argv: list[str] | None = None) -> None:
     from cuetrack.evaluation.sweep import prepare_sweep
 
     argv = sys.argv[1:] if argv is None else list(argv)
+    plan = None
     if not any(a in _INFO_FLAGS or a.startswith("--cfg") for a in argv):
         try:
             prepare_plugins()
@@ -85,7 +132,16 @@ def main(argv: list[str] | None = None) -> None:
                 f"{len(plan.folders)} sequence folders, {len(plan.skipped)} skipped)",
                 file=sys.stderr,
             )
+    from cuetrack.evaluation import callback
+
+    callback.PLANNED_JOBS = None if plan is None else plan.jobs
     run_hydra_command("eval", evaluate, argv)
+    if callback.LAST_SWEEP is not None and callback.LAST_SWEEP.failed:
+        sweep = callback.LAST_SWEEP
+        fail(
+            f"{sweep.failed} of {sweep.planned} jobs failed or did not finish; {sweep.where}",
+            code=1,
+        )
 
 
 if __name__ == "__main__":  # pragma: no cover

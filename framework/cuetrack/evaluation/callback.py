@@ -1,14 +1,18 @@
-"""The Hydra callback that writes the report when a ``cuetrack-eval`` multirun ends.
+"""The Hydra callback around a ``cuetrack-eval`` multirun: ``sweep.json`` first, the report last.
 
 Configured in ``conf/eval.yaml`` (``hydra.callbacks.report``, stored from Python as
-``schema/eval_callbacks``). It runs on the launching machine after every job has returned, also
-with a parallel or cluster launcher, and is skipped with ``report.enabled=false``.
+``schema/eval_callbacks``). Both hooks run on the launching machine, also with a parallel or
+cluster launcher: ``on_multirun_start`` writes the sweep folder's ``sweep.json`` (a sweep id every
+job records, and the planned jobs), ``on_multirun_end`` writes the report when every job has
+returned (skipped with ``report.enabled=false``) and counts the jobs that failed or never ended,
+for ``cuetrack-eval`` to exit non-zero.
 """
 
 from __future__ import annotations
 
 import logging
 import sys
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -16,19 +20,50 @@ from hydra.experimental.callback import Callback
 
 log = logging.getLogger(__name__)
 
+#: The jobs ``cuetrack-eval`` checked before the sweep (set by the command; None otherwise).
+PLANNED_JOBS: list[list[str]] | None = None
+
+
+@dataclass
+class SweepOutcome:
+    """How the last multirun of this process ended."""
+
+    planned: int
+    failed: int
+    where: str
+
+
+#: Set by :meth:`ReportCallback.on_multirun_end`.
+LAST_SWEEP: SweepOutcome | None = None
+
 
 class ReportCallback(Callback):
-    """``on_multirun_end``: :func:`cuetrack.evaluation.report.write_report` on the sweep folder."""
+    """``sweep.json`` at the start of a multirun, :func:`write_report` at its end."""
+
+    def on_multirun_start(self, config: Any, **kwargs: Any) -> None:
+        from cuetrack.evaluation.status import start_sweep
+
+        start_sweep(Path(str(config.hydra.sweep.dir)), PLANNED_JOBS)
 
     def on_multirun_end(self, config: Any, **kwargs: Any) -> None:
+        global LAST_SWEEP
         from cuetrack.errors import CuetrackError
         from cuetrack.evaluation.config import DEFAULT_REPORT_COLUMNS
         from cuetrack.evaluation.report import write_report
+        from cuetrack.evaluation.results import collect_sweep
 
+        sweep_dir = Path(str(config.hydra.sweep.dir))
         options = config.get("report", None)
         if options is not None and not options.get("enabled", True):
+            try:
+                sweep = collect_sweep(sweep_dir)
+            except CuetrackError as exc:
+                print(f"cuetrack: {exc}", file=sys.stderr)
+                return
+            LAST_SWEEP = SweepOutcome(
+                sweep.planned, len(sweep.unfinished), f"see status.json in {sweep_dir}"
+            )
             return
-        sweep_dir = Path(str(config.hydra.sweep.dir))
         columns = (
             list(options.get("columns") or DEFAULT_REPORT_COLUMNS)
             if options
@@ -43,4 +78,7 @@ class ReportCallback(Callback):
             return
         print(
             f"report: {report.report}\nresults: {report.results}\nplots: {len(report.plots)} in {sweep_dir / 'plots'}"
+        )
+        LAST_SWEEP = SweepOutcome(
+            report.planned, len(report.unfinished), f"the report marks them: {report.report}"
         )

@@ -12,8 +12,13 @@ Conventions (all functions and classes):
 
 - A track is ``(F, 3)`` (or ``(F, 4)``: ``x y z [r]``, only ``x y z`` used) metres, one row per
   frame, frames aligned between estimate and truth.
-- A row with any NaN/inf in ``x y z`` is absent: "no estimate" for a track, "head not present"
+- A row whose ``x y z`` are all NaN is absent: "no estimate" for a track, "head not present"
   for ground truth (``truth=None`` in :meth:`update` means the same).
+- A row that is neither absent nor a usable position (an inf, a NaN beside numbers, or a
+  coordinate beyond :data:`ABSURD_M`) is *invalid*: a bug or a unit mistake, never silently
+  dropped. An invalid frame is a failed frame: it counts as a ground-truth frame without an
+  estimate (the cap in the capped error, not covered, a CLEAR-MOT miss) and is left out of the
+  error statistics; :func:`invalid_rows` counts them (``n_invalid`` in metrics.json).
 - Nothing raises on degenerate input: a statistic over an empty set is NaN, counts are 0, so a
   track that never starts gives coverage 0, NaN errors and a well-defined MOTA.
 - Every value in a result dict is a Python float (counts included), so results serialise
@@ -31,6 +36,8 @@ from cuetrack.interfaces import Estimate
 CM_PER_M = 100.0
 MM_PER_M = 1000.0
 NAN = float("nan")
+#: A coordinate beyond this many metres is no position a camera rig measures: a unit or data error.
+ABSURD_M = 1e3
 
 __all__ = [
     "ClearMot",
@@ -38,10 +45,12 @@ __all__ = [
     "Coverage",
     "CoverageParams",
     "PositionError",
+    "ABSURD_M",
     "PositionErrorParams",
     "Table1Split",
     "clear_mot",
     "coverage_stats",
+    "invalid_rows",
     "position_error_stats",
     "position_errors",
     "present",
@@ -73,6 +82,40 @@ def present(track: np.ndarray) -> np.ndarray:
     return np.all(np.isfinite(_track(track, "track")), axis=1)
 
 
+def absent_rows(track: np.ndarray) -> np.ndarray:
+    """``(F,) bool``: rows of a ``(F, 3|4)`` track whose ``x y z`` are all NaN (nothing there)."""
+    return np.all(np.isnan(_track(track, "track")), axis=1)
+
+
+def usable_rows(track: np.ndarray) -> np.ndarray:
+    """``(F,) bool``: rows whose ``x y z`` are finite and within :data:`ABSURD_M` metres."""
+    xyz = _track(track, "track")
+    with np.errstate(invalid="ignore"):
+        return np.all(np.isfinite(xyz) & (np.abs(xyz) <= ABSURD_M), axis=1)
+
+
+def invalid_rows(track: np.ndarray) -> np.ndarray:
+    """``(F,) bool``: rows that are neither absent nor usable (inf, partial NaN, absurd)."""
+    return ~absent_rows(track) & ~usable_rows(track)
+
+
+def _sanitise(est: np.ndarray, truth: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Both tracks with every invalid frame made a ground-truth frame without an estimate.
+
+    Where either row is invalid the estimate becomes absent (NaN); an invalid truth row becomes
+    a finite placeholder, so the frame still counts as one where the head is present.
+    """
+    est, truth = _pair(est, truth)
+    bad_truth = invalid_rows(truth)
+    failed = invalid_rows(est) | bad_truth
+    if not failed.any():
+        return est, truth
+    est, truth = est.copy(), truth.copy()
+    est[failed] = np.nan
+    truth[bad_truth] = 0.0
+    return est, truth
+
+
 def position_errors(est: np.ndarray, truth: np.ndarray) -> np.ndarray:
     """Euclidean 3D error per frame.
 
@@ -82,9 +125,9 @@ def position_errors(est: np.ndarray, truth: np.ndarray) -> np.ndarray:
 
     Returns
     -------
-    (F,) float64, metres; NaN where either row is absent.
+    (F,) float64, metres; NaN where either row is absent or invalid (:func:`invalid_rows`).
     """
-    est, truth = _pair(est, truth)
+    est, truth = _sanitise(est, truth)
     both = present(est) & present(truth)
     err = np.full(est.shape[0], np.nan)
     err[both] = np.linalg.norm(est[both] - truth[both], axis=1)
@@ -108,7 +151,8 @@ def position_error_stats(
     linear interpolation) are over the ground-truth frames that have an estimate
     (``error_frames`` of them). ``capped_error_cm`` is over *every* ground-truth frame, each
     counting ``min(error, cap)`` and ``cap`` where there is no estimate, so a tracker cannot look
-    accurate by giving up on hard frames.
+    accurate by giving up on hard frames. An invalid frame (:func:`invalid_rows` in either
+    track) counts ``cap`` there and is left out of the others.
 
     Parameters
     ----------
@@ -120,8 +164,9 @@ def position_error_stats(
     -------
     dict of float
     """
+    est, truth = _sanitise(est, truth)
     err = position_errors(est, truth)
-    gt = present(_track(truth, "truth track"))
+    gt = present(truth)
     matched = err[np.isfinite(err)]
     capped = np.where(np.isfinite(err), np.minimum(err, cap_m), cap_m)[gt]
     if matched.size:
@@ -155,7 +200,7 @@ def table1_split(est: np.ndarray, truth: np.ndarray) -> dict[str, float]:
     -------
     dict with ``xz_mean_cm``, ``xz_std_cm``, ``y_mean_cm``, ``y_std_cm``, ``table1_frames``.
     """
-    a, b = _pair(est, truth)
+    a, b = _sanitise(est, truth)
     both = present(a) & present(b)
     d = a[both] - b[both]
     xz = np.hypot(d[:, 0], d[:, 2])
@@ -211,7 +256,7 @@ def coverage_stats(
         the segments after the first (NaN if none was acquired). ``truth_segments``,
         ``unacquired_segments``: how many segments, and how many never got an estimate.
     """
-    est, truth = _pair(est, truth)
+    est, truth = _sanitise(est, truth)
     n = est.shape[0]
     if timestamps is None:
         t = np.full(n, np.nan)
@@ -277,7 +322,7 @@ def clear_mot(est: np.ndarray, truth: np.ndarray, threshold_m: float = 0.5) -> d
     dict with ``motp_mm``, ``mota``, ``matches``, ``misses``, ``false_positives``,
     ``mismatches``, ``truth_frames``.
     """
-    est_, truth_ = _pair(est, truth)
+    est_, truth_ = _sanitise(est, truth)
     err = position_errors(est_, truth_)
     gt, has = present(truth_), present(est_)
     both = gt & has

@@ -7,6 +7,11 @@ trackers (their outputs' XZ-plane and Y-axis distance, mean and std over the fra
 estimate, averaged over replicates) per sequence where both ran; and links to the plots in
 ``plots/``: bird's-eye trajectories (Fig. 3) and error over time per sequence, and a bar chart per
 main metric.
+
+Jobs of scene families (``family`` in metrics.json) get tables and a figure per split and family
+instead (:mod:`cuetrack.evaluation.family_report`). Jobs that failed, were interrupted or never
+started are listed and marked in their cells (``failed: <reason>``); files of another run or an
+older sweep in the same folder are never counted (:mod:`cuetrack.evaluation.results`).
 """
 
 from __future__ import annotations
@@ -25,7 +30,13 @@ import numpy as np
 
 from cuetrack.evaluation.config import DEFAULT_REPORT_COLUMNS
 from cuetrack.evaluation.per_frame import JobFrames, align, job_frames
-from cuetrack.evaluation.results import RESULTS_FILE, JobRecord, collect, write_results_csv
+from cuetrack.evaluation.results import (
+    RESULTS_FILE,
+    JobRecord,
+    SweepJobs,
+    collect_sweep,
+    write_results_csv,
+)
 
 log = logging.getLogger(__name__)
 
@@ -49,6 +60,14 @@ LABELS = {
     "lost_frames": ("lost frames", 1.0, "{:.0f}"),
     "time_to_acquire_s": ("time to acquire (s)", 1.0, "{:.2f}"),
     "mean_reacquire_s": ("time to reacquire (s)", 1.0, "{:.2f}"),
+    "visible_coverage": ("visible coverage (%)", 100.0, "{:.0f}"),
+    "frontal_coverage": ("frontal coverage (%)", 100.0, "{:.0f}"),
+    "start_delay_s": ("start delay (s)", 1.0, "{:.2f}"),
+    "false_track_s": ("false track (s)", 1.0, "{:.2f}"),
+    "false_track_share": ("false track (% of tracking)", 100.0, "{:.0f}"),
+    "reacquire_delay_mean_s": ("re-acquisition mean (s)", 1.0, "{:.2f}"),
+    "reacquire_delay_max_s": ("re-acquisition max (s)", 1.0, "{:.2f}"),
+    "n_invalid": ("invalid frames", 1.0, "{:.0f}"),
 }
 
 
@@ -96,6 +115,9 @@ class Report:
     plots: list[Path] = field(default_factory=list)
     records: list[JobRecord] = field(default_factory=list)
     warnings: list[str] = field(default_factory=list)
+    planned: int = 0
+    unfinished: list[str] = field(default_factory=list)
+    stale: list[JobRecord] = field(default_factory=list)
 
 
 def _order(items: Iterable[str]) -> list[str]:
@@ -116,6 +138,24 @@ def cells(records: Sequence[JobRecord], key: str) -> dict[tuple[str, str], Stat]
     for r in records:
         out.setdefault((r.sequence, r.variant), Stat([])).values.append(r.number(key))
     return out
+
+
+def cell_marks(records: Sequence[JobRecord]) -> dict[tuple[str, str], list[JobRecord]]:
+    """``{(sequence, variant): failed or interrupted jobs}``."""
+    out: dict[tuple[str, str], list[JobRecord]] = {}
+    for r in records:
+        if r.unfinished:
+            out.setdefault((r.sequence, r.variant), []).append(r)
+    return out
+
+
+def marked(text: str, bad: Sequence[JobRecord]) -> str:
+    """A cell's text with its failed or interrupted replicates: ``failed: <reason>`` alone."""
+    if not bad:
+        return text
+    if not text:
+        return "; ".join(dict.fromkeys(r.mark for r in bad)).replace("|", "\\|")
+    return f"{text} ({len(bad)} not done)"
 
 
 def markdown_table(header: Sequence[str], rows: Iterable[Sequence[str]]) -> str:
@@ -265,27 +305,51 @@ def write_report(
     DataError
         ``run_dir`` has no metrics.json.
     """
+    from cuetrack.evaluation.family_report import family_of, family_sections
+
     run_dir = Path(run_dir)
     out = Path(out_dir) if out_dir is not None else run_dir
-    records = collect(run_dir)
+    sweep: SweepJobs = collect_sweep(run_dir)
+    records = sweep.records
     out.mkdir(parents=True, exist_ok=True)
     results = write_results_csv(records, out / RESULTS_FILE)
-    done = [r for r in records if not r.skipped]
+    finished = [r for r in records if r.done]
     skipped = [r for r in records if r.skipped]
-    sequences = _order(r.sequence for r in done)
-    variants = _order(r.variant for r in done)
+    unfinished = [r for r in records if r.unfinished]
+    # scene families get their own tables; the per-sequence tables keep the other jobs
+    done = [r for r in finished if not family_of(r)]
+    per_sequence = done + [r for r in unfinished if not family_of(r)]
+    sequences = _order(r.sequence for r in per_sequence)
+    variants = _order(r.variant for r in per_sequence)
     frames_of = {r.job: job_frames(r.folder, r.values) for r in done}
-    report = Report(run_dir, out / REPORT_FILE, results, records=records)
+    marks = cell_marks(per_sequence)
+    report = Report(
+        run_dir,
+        out / REPORT_FILE,
+        results,
+        records=records,
+        planned=sweep.planned,
+        unfinished=sweep.unfinished,
+        stale=sweep.stale,
+    )
 
+    not_done = (
+        f", {len(sweep.unfinished)} failed, interrupted or never started"
+        if sweep.unfinished
+        else ""
+    )
     lines = [
         "# cuetrack evaluation report",
         "",
         f"Run folder `{run_dir}`; written {datetime.now():%Y-%m-%d %H:%M}.",
-        f"{len(done)} jobs ({len(skipped)} skipped): {len(sequences)} sequences x {len(variants)} "
-        f"trackers/variants; replicates (seeds) per cell: "
+        f"{len(finished)} jobs ({len(skipped)} skipped{not_done}): {len(sequences)} sequences x "
+        f"{len(variants)} trackers/variants; replicates (seeds) per cell: "
         f"{', '.join(sorted({str(len(s.values)) for s in cells(done, 'fps').values()})) or '0'}.",
     ]
-    wall = [r.number("wall_s") for r in done]
+    if any(family_of(r) for r in records):
+        n_family = len({r.sequence for r in records if family_of(r)})
+        lines[-1] = lines[-1].rstrip(".") + f"; and {n_family} scenes of scene families."
+    wall = [r.number("wall_s") for r in finished]
     wall = [w for w in wall if np.isfinite(w)]
     if wall:
         lines.append(
@@ -298,7 +362,7 @@ def write_report(
         "",
     ]
 
-    if done:
+    if per_sequence:
         lines += ["## Results", ""]
         header = ["sequence"]
         for key in columns:
@@ -312,7 +376,7 @@ def write_report(
                 _, scale, fmt = _label(key)
                 for v in variants:
                     stat = tables[key].get((s, v))
-                    row.append(stat.text(scale, fmt) if stat else "")
+                    row.append(marked(stat.text(scale, fmt) if stat else "", marks.get((s, v), [])))
             rows.append(row)
         lines += [markdown_table(header, rows), ""]
 
@@ -386,12 +450,24 @@ def write_report(
                 "",
             ]
 
+    family_lines, family_figures = family_sections(records, out / PLOTS_DIR if plots else None)
+    lines += family_lines
+    report.plots += family_figures
     if plots and done:
         plots_dir = out / PLOTS_DIR
-        report.plots = _plots(done, frames_of, plots_dir, columns, sequences, variants, progress)
-        if report.plots:
+        sequence_plots = _plots(
+            done,
+            frames_of,
+            plots_dir,
+            columns,
+            _order(r.sequence for r in done),
+            variants,
+            progress,
+        )
+        report.plots += sequence_plots
+        if sequence_plots:
             lines += ["## Plots", ""]
-            for path in report.plots:
+            for path in sequence_plots:
                 rel = path.relative_to(out).as_posix()
                 lines.append(f"![{path.stem}]({rel})")
                 lines.append("")
@@ -400,6 +476,32 @@ def write_report(
         for r in skipped:
             lines.append(f"- `{r.job}`: {r.values.get('skipped')}")
             report.warnings.append(f"{r.job}: {r.values.get('skipped')}")
+        lines.append("")
+    if sweep.unfinished:
+        lines += [
+            "## Failed, interrupted and missing jobs",
+            "",
+            "They count in no cell: a failed job's reason is in its status.json (and a bug's "
+            "traceback in its traceback.txt); an interrupted one started and never ended (killed, "
+            "timed out, or still running).",
+            "",
+        ]
+        for r in unfinished:
+            lines.append(f"- `{r.job}` ({r.sequence}, {r.variant}): {r.mark}")
+            report.warnings.append(f"{r.job}: {r.mark}")
+        for m in sweep.missing:
+            lines.append(f"- never started: `{m}`")
+            report.warnings.append(f"never started: {m}")
+        lines.append("")
+    if sweep.stale:
+        lines += [
+            "## Not from this run",
+            "",
+            "Job folders whose files belong to another run or an older sweep in this folder; "
+            "left out of every table:",
+            "",
+        ]
+        lines += [f"- `{r.job}`: {r.reason}" for r in sweep.stale]
         lines.append("")
     lines += [f"All jobs, one row each: [{RESULTS_FILE}]({RESULTS_FILE}).", ""]
     from cuetrack.io._csv import atomic_write_text

@@ -99,7 +99,8 @@ def run_metrics(
         with_time = _takes_timestamp(metric)
         for f, p, t, ts in zip(frames, positions, truth, timestamps):
             estimate = Estimate(position=np.asarray(p, dtype=np.float64))
-            gt = t if np.all(np.isfinite(t)) else None
+            # an all-NaN row is no head; any other row (an invalid one too) reaches the metric
+            gt = None if np.all(np.isnan(t)) else t
             if with_time:
                 metric.update(int(f), estimate, gt, timestamp=float(ts))
             else:

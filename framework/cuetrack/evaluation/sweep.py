@@ -4,9 +4,11 @@ Hydra's basic sweeper takes its jobs from ``hydra.sweeper.params`` in the config
 such as ``experiment=paper`` sets them) *and* the command line. :func:`sweep_jobs` expands both
 the way the sweeper does; :func:`prepare_sweep` composes every job, checks it (registered
 tracker, cues and metrics; sequence folders that exist and open; simulator settings), warns once
-about absent optional sequences, and renders every simulated scene that is not cached yet, so a
-mistake fails in seconds with one line instead of after hours, and parallel jobs never render
-the same scene at the same time.
+about absent optional sequences, renders every simulated scene that is not cached yet, and
+builds every distinct tracker config once (on the rig of its first sequence), so a value the
+tracker refuses (``tracker.n_particles=0``) fails before job 0 as it would in its job. A mistake
+fails in seconds with one line instead of after hours, and parallel jobs never render the same
+scene at the same time.
 """
 
 from __future__ import annotations
@@ -140,6 +142,7 @@ def prepare_sweep(
     """
     from hydra import compose
     from hydra.errors import HydraException
+    from omegaconf import OmegaConf
     from omegaconf.errors import OmegaConfBaseException
 
     from cuetrack.cli.common import command_line_hydra
@@ -155,6 +158,8 @@ def prepare_sweep(
     registry = default_host().registry
     plan = SweepPlan(jobs=sweep_jobs(config_name, argv))
     specs: dict[Any, SequenceSpec] = {}
+    # one job per distinct tracker config: its config, its sequence's key, its overrides
+    trackers: dict[str, tuple[Any, str, str]] = {}
     with command_line_hydra(list(argv)):  # the search path Hydra will use (--config-dir)
         for job in plan.jobs:
             where = " ".join(job) or "(no overrides)"
@@ -162,12 +167,14 @@ def prepare_sweep(
                 cfg = compose(config_name=config_name, overrides=job)
                 check_job(cfg, registry)
                 spec = sequence_spec(cfg)
+                tracker_key = OmegaConf.to_yaml(cfg.tracker, resolve=True)
             except (HydraException, OmegaConfBaseException) as exc:
                 raise CuetrackError(f"config: {hydra_error_line(exc)} [job: {where}]") from None
             except CuetrackError as exc:
                 raise type(exc)(f"{exc} [job: {where}]") from None
             key = repr((spec.folder, spec.scenario, spec.scene_seed, spec.n_frames, spec.overrides))
             specs.setdefault(key, spec)
+            trackers.setdefault(tracker_key, (cfg, key, where))
 
     for spec in specs.values():
         if spec.is_simulated:
@@ -185,7 +192,35 @@ def prepare_sweep(
     if render and scenes:
         render_scenes(scenes, progress=progress)
         plan.scenes.extend(s.label for s in scenes)
+    if render:
+        check_trackers(trackers.values(), specs)
     return plan
+
+
+def check_trackers(jobs: Any, specs: dict[Any, Any]) -> None:
+    """Build each ``(cfg, sequence key, where)`` job's tracker on its sequence's rig.
+
+    Raises
+    ------
+    CuetrackError
+        The tracker refuses a value: its one line and the job's overrides.
+    """
+    from cuetrack.cli.track import build_tracker_for
+    from cuetrack.evaluation.sources import open_sequence
+
+    rigs: dict[Any, Any] = {}
+    for cfg, key, where in jobs:
+        spec = specs[key]
+        if spec.missing:
+            continue  # an absent optional sequence: its jobs are skipped
+        if key not in rigs:
+            rigs[key] = open_sequence(spec).rig
+        try:
+            build_tracker_for(cfg, rigs[key])
+        except CuetrackError as exc:
+            raise type(exc)(f"{exc} [job: {where}]") from None
+        except (ValueError, TypeError) as exc:  # a plugin's own check of its settings
+            raise ConfigError(f"tracker: {exc} [job: {where}]") from None
 
 
 def _is_cached(spec: Any) -> bool:
