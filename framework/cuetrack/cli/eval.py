@@ -6,9 +6,10 @@
     cuetrack-eval -m experiment=paper hydra/launcher=joblib hydra.launcher.n_jobs=2
 
 Every job of a sweep is composed and checked first (unknown tracker/cue/metric, missing sequence
-folder, bad simulator setting: one line, exit 2), and simulated scenes are rendered once into the
-cache. A multirun ends with ``cuetrack-report`` on its sweep folder (``report.enabled=false`` to
-skip it).
+folder, bad simulator setting, a value the tracker refuses: one line, exit 2), and simulated
+scenes are rendered once into the cache. A multirun ends with ``cuetrack-report`` on its sweep
+folder (``report.enabled=false`` to skip it). A job that fails while running fails alone: the
+others run, the report marks it, and the command exits 1.
 
 Parallel and cluster sweeps are Hydra launchers; the jobs are unchanged:
 
@@ -116,17 +117,17 @@ def evaluate(cfg: Any) -> None:
 def main(argv: list[str] | None = None) -> None:
     from cuetrack.cli.common import fail, prepare_plugins, run_hydra_command
     from cuetrack.errors import CuetrackError
-    from cuetrack.evaluation.sweep import prepare_sweep
+    from cuetrack.evaluation.sweep import SweepPlan, prepare_sweep
 
     argv = sys.argv[1:] if argv is None else list(argv)
-    plan = None
+    plan: SweepPlan | None = None
     if not any(a in _INFO_FLAGS or a.startswith("--cfg") for a in argv):
         try:
             prepare_plugins()
             plan = prepare_sweep("eval", argv)
         except CuetrackError as exc:
             fail(str(exc))
-        if len(plan.jobs) > 1:
+        if plan is not None and len(plan.jobs) > 1:
             print(
                 f"cuetrack: {len(plan.jobs)} jobs checked ({len(plan.scenes)} simulated scenes ready, "
                 f"{len(plan.folders)} sequence folders, {len(plan.skipped)} skipped)",

@@ -3,7 +3,9 @@
     cuetrack-report runs/eval-multirun/2024-01-01_12-00-00
     cuetrack-report RUN_DIR columns=mean_error_cm,coverage,mota plots=false out=DIR
 
-A multirun of ``cuetrack-eval`` writes the same report automatically when it ends.
+A multirun of ``cuetrack-eval`` writes the same report automatically when it ends. Jobs that
+failed, were interrupted or never started are marked in the report and counted on the ``jobs:``
+line; job folders of another run or an older sweep in the same folder are left out.
 """
 
 from __future__ import annotations
@@ -56,9 +58,15 @@ def run(argv: Sequence[str]) -> str:
         plots=plots_text in ("true", "yes", "1"),
         out_dir=options.get("out") or None,
     )
-    done = sum(1 for r in report.records if not r.skipped)
+    done = sum(1 for r in report.records if r.done)
+    skipped = sum(1 for r in report.records if r.skipped)
+    extra = ""
+    if report.unfinished:
+        extra += f", {len(report.unfinished)} failed, interrupted or never started"
+    if report.stale:
+        extra += f", {len(report.stale)} from another run left out"
     lines = [
-        f"jobs: {done} ({len(report.records) - done} skipped)",
+        f"jobs: {done} ({skipped} skipped{extra})",
         f"report: {report.report}",
         f"results: {report.results}",
         f"plots: {len(report.plots)}",

@@ -49,12 +49,14 @@ def family_of(cfg: Any) -> str | None:
 
 def split_of(seed: int) -> str | None:
     """``"dev"``/``"heldout"`` of a scene seed (the simulator's rule), None if it has none."""
-    try:
-        from cuetrack.sim.families import split_of as sim_split_of
+    import importlib
+
+    try:  # the simulator's scene families (cuetrack.sim.families.split_of, the shared contract)
+        families = importlib.import_module("cuetrack.sim.families")
     except ImportError:  # a simulator without scene families
         return None
     try:
-        return str(sim_split_of(int(seed)))
+        return str(families.split_of(int(seed)))
     except ValueError:
         return None
 
@@ -186,9 +188,9 @@ def _run(cfg: Any, run_dir: Path, overrides: list[str], ids: dict[str, Any]) -> 
     if spec.missing and spec.optional:
         message = skip_message(spec)
         log.warning(message)
-        values = {**ident, "skipped": message}
-        write_metrics(run_dir / METRICS_FILE, values)
-        return values
+        skipped = {**ident, "skipped": message}
+        write_metrics(run_dir / METRICS_FILE, skipped)
+        return skipped
 
     source = open_sequence(spec)
     if not spec.is_simulated and family_of(cfg) is None:

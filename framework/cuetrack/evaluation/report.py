@@ -489,9 +489,9 @@ def write_report(
         for r in unfinished:
             lines.append(f"- `{r.job}` ({r.sequence}, {r.variant}): {r.mark}")
             report.warnings.append(f"{r.job}: {r.mark}")
-        for m in sweep.missing:
-            lines.append(f"- never started: `{m}`")
-            report.warnings.append(f"never started: {m}")
+        for never in sweep.missing:
+            lines.append(f"- never started: `{never}`")
+            report.warnings.append(f"never started: {never}")
         lines.append("")
     if sweep.stale:
         lines += [

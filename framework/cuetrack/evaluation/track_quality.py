@@ -276,9 +276,10 @@ def track_quality(
         false = claims & (bad_est | (has & no_head) | (has & true_ok & ~close))
         tracking_s = float(dt[claims].sum())
         out["tracking_state_s"] = tracking_s
-        out["false_track_s"] = float(dt[false].sum())
+        false_s = float(dt[false].sum())
+        out["false_track_s"] = false_s
         out["false_track_frames"] = float(false.sum())
-        out["false_track_share"] = out["false_track_s"] / tracking_s if tracking_s > 0 else NAN
+        out["false_track_share"] = false_s / tracking_s if tracking_s > 0 else NAN
 
     # re-acquisition after the head was hidden everywhere or absent
     delays: list[float] = []
