@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import json
 import os
+import shutil
 import signal
 import subprocess
 import sys
@@ -344,3 +345,19 @@ def test_submitit_local_launcher_runs_a_sweep_and_writes_the_report(tmp_path, se
     assert len(rows) == 3
     assert "| pasted |" in (sweep / "report.md").read_text()
     assert "report:" in proc.stdout
+
+
+def test_the_slurm_launcher_without_slurm_is_one_line(tmp_path, sequence):
+    if shutil.which("sbatch") and shutil.which("srun"):
+        pytest.skip("Slurm is installed here")
+    proc = run(
+        tmp_path,
+        "cuetrack-eval",
+        "-m",
+        f"sequence={sequence}",
+        "seed=0,1",
+        *FAST,
+        "hydra/launcher=submitit_slurm",
+    )
+    one_line_error(proc, 2, "hydra/launcher=submitit_slurm", "not found on PATH", "submitit_local")
+    assert not (tmp_path / "runs").exists()

@@ -28,8 +28,8 @@ from .conftest import Run, run_command
 # Small and short: the point is the bytes, not the accuracy.
 TRACKER = ["tracker=particle_filter", "tracker.n_particles=150", "max_frames=5"]
 N_FRAMES = 5
-# Wall-clock measurements: the only keys of metrics.json allowed to differ between runs.
-TIMING_KEYS = {"fps", "tracking_s", "wall_s"}
+# Wall-clock measurements and the run's ids: the only keys of metrics.json allowed to differ.
+TIMING_KEYS = {"fps", "tracking_s", "wall_s", "run_id", "sweep_id"}
 
 
 @pytest.fixture(scope="module")

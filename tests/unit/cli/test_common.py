@@ -122,12 +122,9 @@ def test_config_name_from_the_config_dir_composes(user_conf):
 
 
 def test_uninstalled_launcher_is_one_line(tmp_path):
-    proc = _run(
-        tmp_path, "cuetrack-simulate", "-m", "hydra/launcher=submitit_slurm", "scenario=walk"
-    )
-    line = _one_line_error(
-        proc, "hydra/launcher=submitit_slurm", "launcher 'submitit_slurm'", "basic"
-    )
+    # hydra-ray-launcher is not installed (hydra-submitit-launcher is, in the test extra)
+    proc = _run(tmp_path, "cuetrack-simulate", "-m", "hydra/launcher=ray", "scenario=walk")
+    line = _one_line_error(proc, "hydra/launcher=ray", "launcher 'ray'", "basic")
     assert "available: " in line
 
 
