@@ -58,7 +58,8 @@ def summary_line(values: dict[str, Any]) -> str:
         f"capped {show('capped_error_cm', unit=' cm')}",
         f"coverage {show('coverage', 100.0, ' %')}",
     ]
-    if values.get("visible_coverage") is not None:
+    visible = values.get("visible_coverage")
+    if visible is not None and math.isfinite(visible):  # the sequence says where the head is seen
         parts.append(f"visible {show('visible_coverage', 100.0, ' %')}")
     if values.get("has_groundtruth"):
         parts.append(
