@@ -68,6 +68,23 @@ def split_label(split: str, records: Sequence[JobRecord]) -> str:
     return f"{name}, scene seeds {_ranges(seeds)}" if seeds else name
 
 
+#: Columns whose value is a lower bound in some jobs: the key that counts those jobs, and why.
+LOWER_BOUNDS = {
+    "start_delay_s": ("never_started", "never started"),
+    "reacquire_delay_mean_s": ("reacquire_failed", "with a failed re-acquisition"),
+    "reacquire_delay_max_s": ("reacquire_failed", "with a failed re-acquisition"),
+}
+
+
+def _lower_bound(text: str, done: Sequence[JobRecord], key: str) -> str:
+    """``≥ text (k never started)`` where some jobs' values are lower bounds."""
+    if key not in LOWER_BOUNDS or not text:
+        return text
+    count_key, why = LOWER_BOUNDS[key]
+    k = sum(1 for r in done if r.number(count_key) > 0)
+    return f"≥ {text} ({k} {why})" if k else text
+
+
 def _rows_of(members: Sequence[JobRecord], family: str, variant: str) -> list[JobRecord]:
     """The jobs of one family (every family for ``overall``) and variant."""
     return [
@@ -114,7 +131,7 @@ def family_sections(
                 for key, _, scale, fmt in FAMILY_COLUMNS:
                     stat = Stat([r.number(key) for r in done])
                     stats[(family, variant, key)] = stat
-                    cells.append(stat.text(scale, fmt) if done else "")
+                    cells.append(_lower_bound(stat.text(scale, fmt), done, key) if done else "")
                 bad = [r for r in group if r.unfinished]
                 jobs = f"{len(done)}"
                 if bad:
@@ -141,7 +158,11 @@ def family_sections(
             "",
         ]
         if never:
-            lines += [f"{never} job(s) never started a track (start delay: the whole scene).", ""]
+            lines += [
+                f"{never} job(s) never started a track: their start delay is the rest of the "
+                f"scene, a lower bound (cells marked ≥).",
+                "",
+            ]
         if plots_dir is not None and variants:
             from cuetrack.viz.plots import plot_bars
 

@@ -346,8 +346,12 @@ def write_report(
         f"{len(variants)} trackers/variants; replicates (seeds) per cell: "
         f"{', '.join(sorted({str(len(s.values)) for s in cells(done, 'fps').values()})) or '0'}.",
     ]
-    if any(family_of(r) for r in records):
-        n_family = len({r.sequence for r in records if family_of(r)})
+    n_family = len({r.sequence for r in records if family_of(r)})
+    if n_family and not per_sequence:
+        lines[-1] = (
+            f"{len(finished)} jobs ({len(skipped)} skipped{not_done}) on {n_family} scenes of scene families."
+        )
+    elif n_family:
         lines[-1] = lines[-1].rstrip(".") + f"; and {n_family} scenes of scene families."
     wall = [r.number("wall_s") for r in finished]
     wall = [w for w in wall if np.isfinite(w)]
