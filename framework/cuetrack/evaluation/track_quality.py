@@ -317,7 +317,10 @@ def invalid_warning(values: dict, where: str) -> str | None:
     est_bad = int(values.get("invalid_estimate_frames") or 0)
     parts = []
     if truth_bad:
-        parts.append(f"{truth_bad} with a non-finite or absurd ground truth (is it in metres?)")
+        parts.append(
+            f"{truth_bad} with a non-finite or absurd ground truth in groundtruth.csv "
+            "(is it in metres?)"
+        )
     if est_bad:
         parts.append(f"{est_bad} with a non-finite or absurd estimate (a tracker bug?)")
     cap = FALSE_TRACK_M * CM_PER_M
