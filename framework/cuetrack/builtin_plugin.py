@@ -1,15 +1,24 @@
 """The core's own components, registered through the same entry-point group as any plugin.
 
-Factories import their implementation modules lazily so that plugin discovery stays cheap.
+Factories are lazy ``"module:factory"`` references, so plugin discovery stays cheap.
 """
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import Any
 
 from cuetrack.filtering.motion import ConstantVelocityParams
 from cuetrack.filtering.particle_filter import ParticleFilterParams
+from cuetrack.interfaces import Resampler
 from cuetrack.plugin_host.hookspecs import hookimpl
+from cuetrack.plugin_host.registry import (
+    RegisterCalibrationLoader,
+    RegisterMetric,
+    RegisterMotion,
+    RegisterResampler,
+    RegisterTracker,
+)
 
 RESAMPLER_SUMMARIES = {
     "systematic": "systematic resampling (one uniform draw; lowest variance; default)",
@@ -19,66 +28,55 @@ RESAMPLER_SUMMARIES = {
 }
 
 
-def _build_motion(params: ConstantVelocityParams, context: Any) -> Any:
-    from cuetrack.filtering.motion import build_constant_velocity
+@dataclass(frozen=True)
+class ResamplerFactory:
+    """Factory of the built-in resampler ``name`` of :data:`cuetrack.filtering.resampling.RESAMPLERS`."""
 
-    return build_constant_velocity(params, context)
+    name: str
 
-
-def _build_pf(params: ParticleFilterParams, context: Any) -> Any:
-    from cuetrack.filtering.particle_filter import build_particle_filter
-
-    return build_particle_filter(params, context)
-
-
-def _resampler_factory(name: str) -> Any:
-    def factory(params: Any, context: Any) -> Any:
+    def __call__(self, params: Any, context: Any) -> Resampler:
         from cuetrack.filtering.resampling import RESAMPLERS
 
-        return RESAMPLERS[name]
-
-    return factory
-
-
-def _build_yaml_loader(params: Any, context: Any) -> Any:
-    from cuetrack.io.calibration import OpenCVYamlLoader
-
-    return OpenCVYamlLoader()
+        return RESAMPLERS[self.name]  # type: ignore[no-any-return]
 
 
 @hookimpl
-def cuetrack_register_motion_models(register):
+def cuetrack_register_motion_models(register: RegisterMotion) -> None:
     register(
         "constant_velocity",
-        _build_motion,
+        "cuetrack.filtering.motion:build_constant_velocity",
         schema=ConstantVelocityParams,
         summary="constant velocity with Gaussian noise on position, velocity and radius (Eq. 8)",
     )
 
 
 @hookimpl
-def cuetrack_register_resamplers(register):
+def cuetrack_register_resamplers(register: RegisterResampler) -> None:
     for name, summary in RESAMPLER_SUMMARIES.items():
-        register(name, _resampler_factory(name), summary=summary)
+        register(name, ResamplerFactory(name), summary=summary)
 
 
 @hookimpl
-def cuetrack_register_trackers(register):
+def cuetrack_register_trackers(register: RegisterTracker) -> None:
     register(
         "particle_filter",
-        _build_pf,
+        "cuetrack.filtering.particle_filter:build_particle_filter",
         schema=ParticleFilterParams,
         summary="SIR particle filter over registered cues (Wildermann & Teich 2008)",
     )
 
 
 @hookimpl
-def cuetrack_register_calibration_loaders(register):
-    register("opencv_yaml", _build_yaml_loader, summary="calibration.yml (OpenCV FileStorage YAML)")
+def cuetrack_register_calibration_loaders(register: RegisterCalibrationLoader) -> None:
+    register(
+        "opencv_yaml",
+        "cuetrack.io.calibration:OpenCVYamlLoader.from_params",
+        summary="calibration.yml (OpenCV FileStorage YAML)",
+    )
 
 
 @hookimpl
-def cuetrack_register_metrics(register):
+def cuetrack_register_metrics(register: RegisterMetric) -> None:
     from cuetrack.evaluation import metrics as m
 
     register(

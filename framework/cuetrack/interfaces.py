@@ -13,6 +13,8 @@ from typing import TYPE_CHECKING, Any, Protocol, runtime_checkable
 import numpy as np
 
 if TYPE_CHECKING:  # pragma: no cover
+    from pathlib import Path
+
     from cuetrack.geometry.rig import Rig
 
 
@@ -238,3 +240,31 @@ class Metric(Protocol):
         ...
 
     def result(self) -> dict[str, float]: ...
+
+
+# --- optional capabilities and the plugin-edge kinds (plugin host, registry, contract tests) ---
+
+
+@runtime_checkable
+class HeadLocalisingCue(Cue, Protocol):
+    """A cue that claims to single out the head: the true head outscores a head 0.5 m away.
+
+    Declared with a class attribute ``localises_head = True``; the cue contract tests
+    (tests/contract) then check the claim on rendered scenes. Colour cues that score any skin or
+    shirt-coloured area alike do not declare it.
+    """
+
+    localises_head: bool
+
+
+@runtime_checkable
+class CalibrationLoader(Protocol):
+    """Reads a camera rig from a calibration in one format (``calibration_loader`` components)."""
+
+    def can_load(self, path: Path) -> bool:
+        """Whether ``path`` (a file or a folder) holds a calibration this loader reads."""
+        ...
+
+    def load(self, path: Path, cameras: list[int] | None) -> Rig:
+        """The rig; ``cameras`` selects and orders camera ids (the first is the reference)."""
+        ...

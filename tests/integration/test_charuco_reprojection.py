@@ -16,8 +16,8 @@ import numpy as np
 import pytest
 
 from cuetrack.calib.charuco import CharucoBoardSpec, CharucoCornerDetector, CharucoCorners
+from cuetrack.config.rigs import load_rig
 from cuetrack.geometry.triangulation import reprojection_errors, triangulate_rays
-from cuetrack.io.calibration import load_rig
 from cuetrack.io.caliscope import read_caliscope_timestamps
 
 CAMERAS = [0, 1, 2, 3]

@@ -8,7 +8,8 @@ import cv2
 import numpy as np
 import pytest
 
-from cuetrack.io.calibration import load_rig, read_calibration
+from cuetrack.config.rigs import load_rig
+from cuetrack.io.calibration import read_calibration
 from cuetrack.io.caliscope import import_caliscope
 from cuetrack.io.sequence import SequenceFolder, check_sequence
 

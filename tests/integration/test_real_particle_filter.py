@@ -26,8 +26,8 @@ def recording(shared_data):
     The frames are the sync indices both tracked cameras recorded (as ``cuetrack-import caliscope``
     makes them); the checking cameras may lack an image in some.
     """
+    from cuetrack.config.rigs import load_rig
     from cuetrack.evaluation.face_reprojection import caliscope_frames
-    from cuetrack.io.calibration import load_rig
 
     session = shared_data / "caliscope" / "charuco_calibration"
     rig = load_rig(session, cameras=[0, 1, 2, 3])

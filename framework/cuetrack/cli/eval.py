@@ -68,14 +68,14 @@ def evaluate(cfg: Any) -> None:
 
 @cli_entry
 def main(argv: list[str] | None = None) -> None:
-    from cuetrack.cli.common import fail, prepare_plugins, run_hydra_command
+    from cuetrack.cli.common import disabled_plugins, fail, prepare_plugins, run_hydra_command
     from cuetrack.errors import CuetrackError
     from cuetrack.evaluation.sweep import prepare_sweep
 
     argv = sys.argv[1:] if argv is None else list(argv)
     if not any(a in _INFO_FLAGS or a.startswith("--cfg") for a in argv):
         try:
-            prepare_plugins()
+            prepare_plugins(disabled_plugins(argv))
             plan = prepare_sweep("eval", argv)
         except CuetrackError as exc:
             fail(str(exc))

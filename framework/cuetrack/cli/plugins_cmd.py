@@ -1,4 +1,8 @@
-"""``cuetrack-plugins``: the installed plugins, their components and where each came from."""
+"""``cuetrack-plugins``: the installed plugins, their components and where each came from.
+
+Plugins that failed (to import, or in their register hook) are listed as ``FAILED`` with the
+reason; plugins disabled by ``CUETRACK_DISABLE_PLUGINS`` as ``disabled``.
+"""
 
 from __future__ import annotations
 
@@ -14,16 +18,20 @@ def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(prog="cuetrack-plugins", description=__doc__)
     parser.add_argument("--kind", help="only components of this kind (cue, tracker, ...)")
     args = parser.parse_args(argv)
-    from cuetrack.plugin_host.host import PluginHost
+    from cuetrack.plugin_host.host import DISABLE_ENV, default_host
 
     try:
-        host = PluginHost()
+        host = default_host()
     except CuetrackError as exc:
         print(f"cuetrack: {exc}", file=sys.stderr)
         sys.exit(2)
     print("plugins (entry-point group 'cuetrack'):")
     for info in host.plugins:
         print(f"  {info.name:<22} {info.distribution or '-':<20} {info.module}")
+    for failure in host.failed:
+        print(f"  {failure.name:<22} {'FAILED':<20} {failure.line()}")
+    for name in host.disabled:
+        print(f"  {name:<22} {'disabled':<20} ({DISABLE_ENV} or plugins.disable)")
     print()
     specs = host.registry.specs(args.kind)
     if args.kind and not specs:

@@ -17,6 +17,7 @@ from pathlib import Path
 from typing import Any
 
 from cuetrack.cli.common import cli_entry
+from cuetrack.config.compose import build_tracker_for
 from cuetrack.errors import ConfigError
 
 log = logging.getLogger(__name__)
@@ -50,9 +51,10 @@ def _open_unrecorded_source(cfg: Any) -> Any:
     if kind == "cameras":
         if cfg.sequence is not None:
             raise ConfigError("sequence=PATH and source=cameras exclude each other; drop one")
+        from cuetrack.config.rigs import load_rig
         from cuetrack.io.live import open_camera_source
 
-        return open_camera_source(cfg.source, resolve=resolve_path)
+        return open_camera_source(cfg.source, load_rig, resolve=resolve_path)
     if kind != "sequence":
         raise ConfigError(f"source.kind: unknown source '{kind}' (sequence, cameras)")
     if cfg.sequence is not None:
@@ -74,14 +76,6 @@ def output_path(cfg: Any, run_dir: Path) -> Path:
     if not path.parent.is_dir():
         raise ConfigError(f"output '{path}': folder {path.parent} does not exist")
     return path
-
-
-def build_tracker_for(cfg: Any, rig: Any) -> Any:
-    from cuetrack.config.build import BuildContext, build_tracker
-    from cuetrack.plugin_host.host import default_host
-
-    context = BuildContext(registry=default_host().registry, rig=rig, seed=int(cfg.seed))
-    return build_tracker(cfg.tracker, context)
 
 
 def summarise(result: Any, source: Any) -> list[str]:

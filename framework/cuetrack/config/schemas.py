@@ -1,4 +1,9 @@
-"""Structured schemas of the commands' primary configs (validated by Hydra at compose time)."""
+"""The ``cuetrack-track`` schema and the ``plugins`` node every command's config has.
+
+Each command stores its own schema: this module the track command's (the one the evaluation
+composes over too); ``cuetrack.sim``, ``cuetrack.calib`` and ``cuetrack.evaluation`` theirs,
+collected by :func:`cuetrack.cli.schemas.store_command_schemas`.
+"""
 
 from __future__ import annotations
 
@@ -8,6 +13,22 @@ from typing import Any
 from hydra.core.config_store import ConfigStore
 
 from cuetrack.io.camera_health import CameraHealthConfig
+
+
+@dataclass
+class PluginsConfig:
+    """``plugins``: which installed plugins a command loads (every Hydra command has this node).
+
+    Attributes
+    ----------
+    disable : list of str
+        Entry-point names of plugins not to load (``cuetrack-plugins`` lists them), e.g.
+        ``plugins.disable=[caliscope]``; with ``CUETRACK_DISABLE_PLUGINS`` (comma-separated) they
+        add up. Plugins load before the config is composed, so give it on the command line, not
+        in a config file. The core plugin (``core``) cannot be disabled.
+    """
+
+    disable: list[str] = field(default_factory=list)
 
 
 @dataclass
@@ -42,6 +63,8 @@ class TrackConfig:
     camera_health : CameraHealthConfig
         Thresholds of the check that treats a black, blank or frozen camera as unobserved
         (cuetrack.io.camera_health): ``camera_health.enabled=false`` turns it off.
+    plugins : PluginsConfig
+        ``plugins.disable=[name]``: plugins not to load.
     """
 
     tracker: Any = None
@@ -56,27 +79,13 @@ class TrackConfig:
     source: Any = None
     record: Any = None
     camera_health: CameraHealthConfig = field(default_factory=CameraHealthConfig)
+    plugins: PluginsConfig = field(default_factory=PluginsConfig)
 
 
-def store_command_schemas() -> None:
-    """Store every command's primary schema (idempotent)."""
+def store_track_schemas() -> None:
+    """Store ``schema/track`` and the ``source`` group's schemas (idempotent)."""
     cs = ConfigStore.instance()
     cs.store(group="schema", name="track", node=TrackConfig)
     from cuetrack.io.live_config import store_source_schemas
 
     store_source_schemas(cs)
-    from cuetrack.calib.config import store_calibrate_schema
-    from cuetrack.sim.schema import store_schemas as store_simulate_schemas
-
-    store_calibrate_schema()
-    store_simulate_schemas()
-    store_eval_schemas(cs)
-
-
-# --- cuetrack-eval (owned by the evaluation code; its schema lives in cuetrack.evaluation.config)
-
-
-def store_eval_schemas(cs: ConfigStore) -> None:
-    from cuetrack.evaluation.config import store_eval_schema
-
-    store_eval_schema(cs)

@@ -49,10 +49,13 @@ def expanded_schema(registry: Registry, schema: type) -> type:
 
 
 def store_schemas(registry: Registry) -> None:
-    """Store the commands' schemas and every registered tracker schema. Idempotent."""
-    from cuetrack.config.schemas import store_command_schemas
+    """Store the track command's schemas and every registered tracker schema. Idempotent.
 
-    store_command_schemas()
+    The other commands' schemas: :func:`cuetrack.cli.schemas.store_command_schemas`.
+    """
+    from cuetrack.config.schemas import store_track_schemas
+
+    store_track_schemas()
     cs = ConfigStore.instance()
     for spec in registry.specs("tracker"):
         schema = expanded_schema(registry, spec.schema)

@@ -1,7 +1,7 @@
 """The structured schema of ``cuetrack-eval``'s primary config (``conf/eval.yaml``).
 
 Stored in Hydra's ConfigStore as ``schema/eval`` by :func:`store_eval_schema` (called from
-:func:`cuetrack.config.schemas.store_command_schemas`), together with the Hydra callback that writes
+:func:`cuetrack.cli.schemas.store_command_schemas`), together with the Hydra callback that writes
 the report at the end of a multirun (``schema/eval_callbacks``, stored from Python because the
 shipped YAML never names import paths).
 """

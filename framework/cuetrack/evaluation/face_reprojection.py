@@ -135,7 +135,7 @@ def main(argv: list[str] | None = None) -> None:
     )
     args = parser.parse_args(argv)
     try:
-        from cuetrack.io.calibration import load_rig
+        from cuetrack.config.rigs import load_rig
         from cuetrack.io.tracks import read_tracks
         from cuetrack.vision.face_search import FaceSearch
 

@@ -60,7 +60,7 @@ def run_eval_job(cfg: Any, run_dir: Path, overrides: list[str] | None = None) ->
     dict
         What was written to ``metrics.json``.
     """
-    from cuetrack.cli.track import build_tracker_for
+    from cuetrack.config.compose import build_tracker_for
     from cuetrack.evaluation.run_metrics import truth_track
     from cuetrack.evaluation.selection import build_metrics, run_metrics
     from cuetrack.io.tracks import TracksWriter

@@ -29,7 +29,7 @@ def _is_hydra(override: str) -> bool:
 
 def command_line_overrides(argv: Sequence[str]) -> tuple[list[str], bool]:
     """The ``key=value`` overrides of a command line (Hydra's own flags dropped), and ``-m``."""
-    from cuetrack.cli.common import _user_overrides
+    from cuetrack.config.compose import user_overrides as _user_overrides
 
     overrides, multirun = _user_overrides(list(argv))
     return [o for o in overrides if not _is_hydra(o)], multirun
@@ -57,7 +57,7 @@ def sweep_jobs(config_name: str, argv: Sequence[str]) -> list[list[str]]:
     from omegaconf import OmegaConf
     from omegaconf.errors import OmegaConfBaseException
 
-    from cuetrack.cli.common import command_line_hydra
+    from cuetrack.config.compose import command_line_hydra
 
     overrides, multirun = command_line_overrides(argv)
     parser = OverridesParser.create()
@@ -77,7 +77,7 @@ def sweep_jobs(config_name: str, argv: Sequence[str]) -> list[list[str]]:
     except (HydraException, OmegaConfBaseException) as exc:
         raise CuetrackError(f"config: {hydra_error_line(exc)}") from None
     # hydra.sweeper.params.KEY=VALUE on the command line replaces the config's entry
-    from cuetrack.cli.common import _user_overrides
+    from cuetrack.config.compose import user_overrides as _user_overrides
 
     prefix = "hydra.sweeper.params."
     for raw in _user_overrides(list(argv))[0]:
@@ -117,7 +117,7 @@ class SweepPlan:
 
 def check_job(cfg: Any, registry: Any) -> None:
     """Registry-level checks of one composed eval config (tracker, cues, metrics)."""
-    from cuetrack.cli.common import check_config
+    from cuetrack.config.compose import check_config
     from cuetrack.evaluation.selection import check_metrics
 
     check_config(cfg)
@@ -142,7 +142,7 @@ def prepare_sweep(
     from hydra.errors import HydraException
     from omegaconf.errors import OmegaConfBaseException
 
-    from cuetrack.cli.common import command_line_hydra
+    from cuetrack.config.compose import command_line_hydra
     from cuetrack.evaluation.job import skip_message
     from cuetrack.evaluation.sources import (
         SequenceSpec,

@@ -1,7 +1,7 @@
 """Files and sequences, in the formats of ``docs``/``formats.md`` (import the submodules).
 
 - :mod:`cuetrack.io.calibration` ``calibration.yml`` (OpenCV YAML): ``read_calibration``,
-  ``write_calibration``, ``validate_rig``, ``load_rig`` (any registered calibration loader),
+  ``write_calibration``, ``validate_rig``,
   ``OpenCVYamlLoader``.
 - :mod:`cuetrack.io.sequence` ``SequenceFolder`` (a :class:`~cuetrack.interfaces.Source`),
   ``check_sequence``, ``SequenceWarning``.

@@ -18,7 +18,7 @@ Extension for rigs of more than two cameras (optional keys, ignored by stereo-on
 ``Rn``, ``Tn`` map camera-1 (left, reference) coordinates to camera ``n``:
 ``p_n = Rn p_left + Tn``. Camera numbers must be consecutive; every camera has the same image size.
 
-:func:`load_rig` reads any calibration a registered loader understands (kind
+:func:`cuetrack.config.rigs.load_rig` reads any calibration a registered loader understands (kind
 ``calibration_loader``): this OpenCV YAML (:class:`OpenCVYamlLoader`), caliscope's
 ``camera_array.toml`` (plugin ``caliscope``), third-party formats.
 """
@@ -28,7 +28,7 @@ from __future__ import annotations
 import os
 from collections.abc import Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import cv2
 import numpy as np
@@ -36,9 +36,6 @@ import numpy as np
 from cuetrack.errors import DataError
 from cuetrack.geometry.camera import Camera
 from cuetrack.geometry.rig import Rig
-
-if TYPE_CHECKING:  # pragma: no cover
-    from cuetrack.plugin_host.registry import Registry
 
 #: Distortion vector lengths OpenCV understands.
 DISTORTION_LENGTHS = (4, 5, 8, 12, 14)
@@ -422,41 +419,3 @@ class OpenCVYamlLoader:
             path = path / CALIBRATION_FILE
         rig = read_calibration(path)
         return select_cameras(rig, cameras, range(rig.n_cameras), path)
-
-
-def load_rig(
-    path: str | os.PathLike[str],
-    cameras: Sequence[int] | None = None,
-    registry: Registry | None = None,
-) -> Rig:
-    """Read a calibration in any format a registered ``calibration_loader`` understands.
-
-    Loaders are tried in the registry's order (by name); the first whose ``can_load(path)`` is
-    true loads it.
-
-    Parameters
-    ----------
-    path : path-like
-        A calibration file or a folder holding one (a sequence folder, a caliscope session).
-    cameras : sequence of int, optional
-        Camera ids to keep, the first becomes the reference camera; default all.
-    registry : Registry, optional
-        Default: the registry of the installed plugins (:func:`cuetrack.plugin_host.host.default_host`).
-    """
-    from cuetrack.config.build import BuildContext
-
-    path = Path(path)
-    if not path.exists():
-        raise DataError("calibration not found", path=path)
-    if registry is None:
-        from cuetrack.plugin_host.host import default_host
-
-        registry = default_host().registry
-    context = BuildContext(registry=registry)
-    specs = registry.specs("calibration_loader")
-    for spec in specs:
-        loader = spec.factory(spec.schema(), context)
-        if loader.can_load(path):
-            return loader.load(path, list(cameras) if cameras is not None else None)
-    tried = ", ".join(spec.name for spec in specs) or "none registered"
-    raise DataError(f"no calibration loader can read this (loaders tried: {tried})", path=path)

@@ -599,15 +599,17 @@ def _calibration_path(value: Any, resolve: Callable[[str], Path]) -> Path:
 
 
 def open_camera_source(
-    params: Any, resolve: Callable[[str], Path] = lambda p: Path(p).resolve()
+    params: Any,
+    load_rig: Callable[[Path, list[int] | None], Rig],
+    resolve: Callable[[str], Path] = lambda p: Path(p).resolve(),
 ) -> CameraSource:
     """A :class:`CameraSource` from the ``source=cameras`` config (:class:`CameraSourceConfig`).
 
-    ``resolve`` turns the user's relative paths (calibration, video files) into absolute ones,
-    e.g. relative to the directory the command started in.
+    ``load_rig(path, cameras)`` reads the calibration (:func:`cuetrack.config.rigs.load_rig`:
+    any registered calibration loader). ``resolve`` turns the user's relative paths
+    (calibration, video files) into absolute ones, e.g. relative to the directory the command
+    started in.
     """
-    from cuetrack.io.calibration import load_rig
-
     calibration = _calibration_path(params.calibration, resolve)
     cameras = list(params.cameras) if params.cameras is not None else None
     rig = load_rig(calibration, cameras)

@@ -8,11 +8,13 @@ A plugin is a module (or instance) named by an entry point in the ``cuetrack`` g
 and implements any of the hooks below with :data:`cuetrack.hookimpl`. Each hook receives a
 ``register`` callable; call it once per component::
 
-    register(name, factory, schema=MyParams, summary="one line")
+    register(name, "my_package.cue:MyCue", schema=MyParams, summary="one line")
 
-``factory(params, context)`` builds the component from ``params`` (an instance of the
-``schema`` dataclass, validated from config) and a :class:`cuetrack.config.build.BuildContext`
-(the camera rig, seeded random streams, the registry). ``schema`` is a dataclass whose fields are
+The factory, given as a lazy ``"module:factory"`` reference (imported only when the component is
+built, so discovery stays cheap) or as the callable itself, is called as ``factory(params,
+context)`` with ``params`` (an instance of the ``schema`` dataclass, validated from config) and a
+:class:`cuetrack.config.build.BuildContext` (the camera rig, seeded random streams, the
+registry); a class whose constructor takes ``(params, context=None)`` is a factory. ``schema`` is a dataclass whose fields are
 the component's config keys with their defaults; cuetrack stores it in Hydra's ConfigStore, so
 the component is configurable from the command line without any YAML.
 
@@ -24,7 +26,15 @@ from __future__ import annotations
 
 import pluggy
 
-from cuetrack.plugin_host.registry import RegisterFn
+from cuetrack.plugin_host.registry import (
+    RegisterCalibrationLoader,
+    RegisterCue,
+    RegisterInitialiser,
+    RegisterMetric,
+    RegisterMotion,
+    RegisterResampler,
+    RegisterTracker,
+)
 
 PROJECT = "cuetrack"
 hookspec = pluggy.HookspecMarker(PROJECT)
@@ -32,7 +42,7 @@ hookimpl = pluggy.HookimplMarker(PROJECT)
 
 
 @hookspec
-def cuetrack_register_cues(register: RegisterFn) -> None:
+def cuetrack_register_cues(register: RegisterCue) -> None:
     """Register observation models (:class:`cuetrack.interfaces.Cue`).
 
     The factory returns an object with ``start(frame, views, target)`` and
@@ -43,12 +53,12 @@ def cuetrack_register_cues(register: RegisterFn) -> None:
 
         @hookimpl
         def cuetrack_register_cues(register):
-            register("edge", EdgeCue.from_params, schema=EdgeParams, summary="gradient at the head outline")
+            register("edge", "my_package.cue:EdgeCue", schema=EdgeParams, summary="gradient at the head outline")
     """
 
 
 @hookspec
-def cuetrack_register_motion_models(register: RegisterFn) -> None:
+def cuetrack_register_motion_models(register: RegisterMotion) -> None:
     """Register motion models (:class:`cuetrack.interfaces.MotionModel`): ``propagate(states, dt, rng)``.
 
     Selected by ``tracker.motion``; parameters under ``tracker.motion_params.<name>``.
@@ -56,7 +66,7 @@ def cuetrack_register_motion_models(register: RegisterFn) -> None:
 
 
 @hookspec
-def cuetrack_register_initialisers(register: RegisterFn) -> None:
+def cuetrack_register_initialisers(register: RegisterInitialiser) -> None:
     """Register initialisers (:class:`cuetrack.interfaces.Initialiser`).
 
     Selected by ``tracker.initialiser``; parameters under ``tracker.initialiser_params.<name>``.
@@ -64,7 +74,7 @@ def cuetrack_register_initialisers(register: RegisterFn) -> None:
 
 
 @hookspec
-def cuetrack_register_resamplers(register: RegisterFn) -> None:
+def cuetrack_register_resamplers(register: RegisterResampler) -> None:
     """Register resamplers: ``resampler(weights (N,), rng) -> indices (N,)``.
 
     Selected by ``tracker.resampler``.
@@ -72,7 +82,7 @@ def cuetrack_register_resamplers(register: RegisterFn) -> None:
 
 
 @hookspec
-def cuetrack_register_trackers(register: RegisterFn) -> None:
+def cuetrack_register_trackers(register: RegisterTracker) -> None:
     """Register trackers (:class:`cuetrack.interfaces.Tracker`): ``reset()``, ``step(frame) -> Estimate``.
 
     Selected by ``tracker=<name>`` on the command line; the schema is the ``tracker`` config node.
@@ -82,17 +92,12 @@ def cuetrack_register_trackers(register: RegisterFn) -> None:
 
 
 @hookspec
-def cuetrack_register_sources(register: RegisterFn) -> None:
-    """Register frame sources (:class:`cuetrack.interfaces.Source`): sequences, simulators, cameras."""
-
-
-@hookspec
-def cuetrack_register_metrics(register: RegisterFn) -> None:
+def cuetrack_register_metrics(register: RegisterMetric) -> None:
     """Register evaluation metrics (:class:`cuetrack.interfaces.Metric`)."""
 
 
 @hookspec
-def cuetrack_register_calibration_loaders(register: RegisterFn) -> None:
+def cuetrack_register_calibration_loaders(register: RegisterCalibrationLoader) -> None:
     """Register calibration loaders.
 
     The factory is called as ``factory(params, context)`` and returns a loader object with
@@ -107,7 +112,6 @@ KINDS: dict[str, str] = {
     "initialiser": "cuetrack_register_initialisers",
     "resampler": "cuetrack_register_resamplers",
     "tracker": "cuetrack_register_trackers",
-    "source": "cuetrack_register_sources",
     "metric": "cuetrack_register_metrics",
     "calibration_loader": "cuetrack_register_calibration_loaders",
 }

@@ -10,6 +10,7 @@ from __future__ import annotations
 import os
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 from cuetrack.geometry.rig import Rig
 from cuetrack.io.caliscope import CAMERA_ARRAY_FILE, caliscope_rig
@@ -17,6 +18,11 @@ from cuetrack.io.caliscope import CAMERA_ARRAY_FILE, caliscope_rig
 
 class CaliscopeLoader:
     """Reads ``camera_array.toml`` files, or session folders that hold one."""
+
+    @classmethod
+    def from_params(cls, params: Any = None, context: Any = None) -> CaliscopeLoader:
+        """Registry factory ``factory(params, context)`` (no parameters)."""
+        return cls()
 
     def can_load(self, path: str | os.PathLike[str]) -> bool:
         path = Path(path)

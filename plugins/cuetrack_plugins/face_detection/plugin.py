@@ -1,25 +1,17 @@
-"""Hook implementations of the face_detection plugin (thin: heavy imports live in the implementation)."""
+"""Hook implementations of the face_detection plugin (thin: OpenCV loads when it is built)."""
 
 from __future__ import annotations
 
-from typing import Any
-
 from cuetrack.plugin_host.hookspecs import hookimpl
+from cuetrack.plugin_host.registry import RegisterInitialiser
 from cuetrack_plugins.face_detection.params import FaceDetectionParams
 
 
-def build_face_detection(params: FaceDetectionParams, context: Any) -> Any:
-    """Factory: imports OpenCV only when the initialiser is actually built."""
-    from cuetrack_plugins.face_detection.initialiser import build
-
-    return build(params, context)
-
-
 @hookimpl
-def cuetrack_register_initialisers(register: Any) -> None:
+def cuetrack_register_initialisers(register: RegisterInitialiser) -> None:
     register(
         "face_detection",
-        build_face_detection,
+        "cuetrack_plugins.face_detection.initialiser:build",
         schema=FaceDetectionParams,
         summary="skin regions + Viola-Jones faces in every camera, triangulated (paper Sec. 6)",
     )

@@ -1,22 +1,17 @@
-"""Hook implementations of the outline plugin (thin: the cue's code imports cv2 only when built)."""
+"""Hook implementations of the outline plugin (thin: the cue's code, and cv2, load when it is built)."""
 
 from __future__ import annotations
 
 from cuetrack.plugin_host.hookspecs import hookimpl
+from cuetrack.plugin_host.registry import RegisterCue
 from cuetrack_plugins.outline.params import OutlineCueParams
 
 
-def _build(params, context):
-    from cuetrack_plugins.outline.cue import build_outline_cue
-
-    return build_outline_cue(params, context)
-
-
 @hookimpl
-def cuetrack_register_cues(register):
+def cuetrack_register_cues(register: RegisterCue) -> None:
     register(
         "outline",
-        _build,
+        "cuetrack_plugins.outline.cue:build_outline_cue",
         schema=OutlineCueParams,
         summary="image gradient along the projected head's elliptical outline (Birchfield 1998)",
     )

@@ -8,12 +8,12 @@ import cv2
 import numpy as np
 import pytest
 
+from cuetrack.config.rigs import load_rig
 from cuetrack.errors import DataError
 from cuetrack.geometry.camera import Camera
 from cuetrack.geometry.rig import Rig
 from cuetrack.io.calibration import (
     OpenCVYamlLoader,
-    load_rig,
     read_calibration,
     validate_rig,
     write_calibration,

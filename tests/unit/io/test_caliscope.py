@@ -11,8 +11,9 @@ import numpy as np
 import pytest
 
 from cuetrack.cli.import_cmd import main as import_main
+from cuetrack.config.rigs import load_rig
 from cuetrack.errors import DataError
-from cuetrack.io.calibration import load_rig, read_calibration
+from cuetrack.io.calibration import read_calibration
 from cuetrack.io.caliscope import caliscope_rig, import_caliscope, read_camera_array
 from cuetrack.io.sequence import SequenceFolder
 from cuetrack.plugin_host.host import PluginHost

@@ -12,6 +12,7 @@ import pytest
 from hydra import compose, initialize_config_module
 
 from cuetrack.cli.common import prepare_plugins
+from cuetrack.config.rigs import load_rig
 from cuetrack.errors import ConfigError, CuetrackError, DataError
 from cuetrack.geometry.camera import Camera
 from cuetrack.geometry.rig import Rig
@@ -248,14 +249,14 @@ def test_config_group_selects_cameras_and_builds_the_source(videos, tmp_path):
             "source.realtime=false",
         ]
     )
-    source = open_camera_source(cfg.source)
+    source = open_camera_source(cfg.source, load_rig)
     assert source.devices == (str(left), str(right)) and not source.realtime
     assert len(list(source)) == N_FRAMES
     # relative paths resolve against the caller's directory
     relative = _compose(
         ["source=cameras", "source.devices=[cam_left.avi,cam_right.avi]", "source.realtime=false"]
     )
-    source = open_camera_source(relative.source, resolve=lambda p: left.parent / p)
+    source = open_camera_source(relative.source, load_rig, resolve=lambda p: left.parent / p)
     assert source.devices == (str(left), str(right))
 
 
@@ -263,7 +264,7 @@ def test_config_errors_are_one_line(videos, tmp_path):
     left, right, _ = videos
     cfg = _compose(["source=cameras", f"source.devices=[{left},{right}]"])
     with pytest.raises(ConfigError, match="source.calibration") as err:
-        open_camera_source(cfg.source, resolve=lambda p: tmp_path / "empty" / p)
+        open_camera_source(cfg.source, load_rig, resolve=lambda p: tmp_path / "empty" / p)
     assert "calibration.yml" in _one_line(err.value)
     cfg = _compose(
         [
@@ -273,7 +274,7 @@ def test_config_errors_are_one_line(videos, tmp_path):
         ]
     )
     with pytest.raises(ConfigError, match="not found"):
-        open_camera_source(cfg.source)
+        open_camera_source(cfg.source, load_rig)
     with pytest.raises(CuetrackError):
         CameraSource([str(left), str(right)], live_rig(), max_skew_s=-1.0)
 

@@ -24,8 +24,8 @@ def recording(shared_data):
 
     The frames are shared by the tests, so each image's face boxes are computed once (cache).
     """
+    from cuetrack.config.rigs import load_rig
     from cuetrack.evaluation.face_reprojection import caliscope_frames
-    from cuetrack.io.calibration import load_rig
 
     session = shared_data / "caliscope" / "charuco_calibration"
     rig = load_rig(session, cameras=[0, 1, 2, 3])
