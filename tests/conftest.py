@@ -31,8 +31,9 @@ def skin_model(shared_data):
     """The shipped skin model (or, before it is built, the same one trained from the UCI data)."""
     from cuetrack.errors import DataError
     from cuetrack.vision.skin_model import SkinModel
+    from cuetrack_plugins.skin.default_model import default_skin_model
 
     try:
-        return SkinModel.default()
+        return default_skin_model()
     except DataError:  # the shipped model not built yet: train the same one from the UCI data
         return SkinModel.from_uci_file(shared_data / "uci_skin_segmentation" / "Skin_NonSkin.txt")

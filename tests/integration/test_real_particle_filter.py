@@ -71,7 +71,10 @@ def _median_face_widths(rig, positions: np.ndarray, frames, cams: list[int]) -> 
     checked = (
         tuple(image if c in cams else None for c, image in enumerate(f.images)) for f in frames
     )
-    _, widths, _ = nearest_face_distances(rig, positions, checked, FaceSearch(FaceSearchConfig()))
+    from cuetrack_plugins.skin.default_model import default_skin_model
+
+    search = FaceSearch(FaceSearchConfig(), skin_model=default_skin_model())
+    _, widths, _ = nearest_face_distances(rig, positions, checked, search)
     out = []
     for c in cams:
         found = widths[c][np.isfinite(widths[c])]

@@ -135,8 +135,10 @@ def main(argv: list[str] | None = None) -> None:
     )
     args = parser.parse_args(argv)
     try:
+        from cuetrack.config.build import BuildContext
         from cuetrack.config.rigs import load_rig
         from cuetrack.io.tracks import read_tracks
+        from cuetrack.plugin_host.host import default_host
         from cuetrack.vision.face_search import FaceSearch
 
         tracks = read_tracks(args.tracks)
@@ -145,7 +147,9 @@ def main(argv: list[str] | None = None) -> None:
         order = args.track_cams + [c for c in args.cams if c not in args.track_cams]
         rig_all = load_rig(args.session, cameras=order)
         rig = _rereferenced(rig_all, order, args.cams)
-        search = FaceSearch(FaceSearchConfig(eye_height=args.eye_height))
+        # The skin plugin's cue hands over its (default) skin model; the core ships none.
+        skin = BuildContext(registry=default_host().registry).build("cue", "skin")
+        search = FaceSearch(FaceSearchConfig(eye_height=args.eye_height), skin_model=skin.model)
         frames = caliscope_frames(args.session, args.cams, args.track_cams)
         pixels, widths, offsets = nearest_face_distances(rig, positions, frames, search)
     except CuetrackError as exc:

@@ -35,11 +35,12 @@ DISABLE_ENV = "CUETRACK_DISABLE_PLUGINS"
 
 @dataclass(frozen=True)
 class PluginInfo:
-    """A loaded plugin: its entry-point name, distribution and module file."""
+    """A loaded plugin: its entry-point name, distribution, module file and entry-point value."""
 
     name: str
     distribution: str
     module: str
+    value: str = ""
 
 
 @dataclass(frozen=True)
@@ -168,7 +169,7 @@ class PluginHost:
             self._fail(name, value, "hooks", exc)
             return
         module = getattr(plugin, "__file__", None) or type(plugin).__module__
-        self.plugins.append(PluginInfo(name, distribution, str(module)))
+        self.plugins.append(PluginInfo(name, distribution, str(module), value))
 
     def _collect(self) -> Registry:
         registry = Registry()
@@ -212,7 +213,7 @@ class PluginHost:
                     impl.function(register=register)
                 except Exception as exc:
                     broken.add(info.name)
-                    self._fail(info.name, info.module, "register", exc)
+                    self._fail(info.name, info.value or info.module, "register", exc)
                     continue
                 registered.setdefault(info.name, []).extend(specs)
         self.plugins = [info for info in self.plugins if info.name not in broken]

@@ -26,7 +26,7 @@ from cuetrack.geometry.triangulation import reprojection_errors, triangulate_ray
 from cuetrack.interfaces import Frame
 from cuetrack.vision.face_search_config import FaceSearchConfig
 from cuetrack.vision.faces import FaceDetector, search_reduced
-from cuetrack.vision.skin_model import SkinModel, frame_skin_probability
+from cuetrack.vision.skin_model import frame_skin_probability
 from cuetrack.vision.skin_regions import faces_in_skin, skin_regions
 
 
@@ -327,14 +327,20 @@ class FaceSearch:
     ----------
     config : FaceSearchConfig
     skin_model : object with ``skin_mask(bgr, threshold)``, optional
-        Defaults to ``cuetrack.vision.skin_model.SkinModel.default()`` when ``use_skin_roi``.
+        Needed for ``use_skin_roi`` and :meth:`skin_boxes`; the skin plugin hands over the shipped
+        one (``cuetrack_plugins.skin.default_model.default_skin_model``).
+
+    Raises
+    ------
+    ValueError
+        ``use_skin_roi`` without a ``skin_model``.
     """
 
     def __init__(self, config: FaceSearchConfig, skin_model: Any = None) -> None:
         self.config = config
         self.detector = FaceDetector.from_config(config)
         if skin_model is None and config.use_skin_roi:
-            skin_model = SkinModel.default()
+            raise ValueError("FaceSearch: use_skin_roi needs a skin_model")
         self.skin_model = skin_model
         c = config
         # Everything the boxes depend on: frames are shared between components via the cache.
@@ -394,7 +400,9 @@ class FaceSearch:
         the head's skin blob is among them, next to hands and arms.
         """
         c = self.config
-        skin_model = self.skin_model if self.skin_model is not None else SkinModel.default()
+        skin_model = self.skin_model
+        if skin_model is None:
+            raise ValueError("FaceSearch.skin_boxes needs a skin_model")
 
         def compute(cam: int, image: np.ndarray) -> np.ndarray:
             mask = self._skin_mask(frame, cam, image, skin_model)

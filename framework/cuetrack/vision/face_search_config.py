@@ -24,8 +24,25 @@ class FaceSearchConfig:
         Smallest skin blob (pixels) that becomes a region of interest.
     skin_pad : float
         Skin boxes grow by this fraction of their side before intersecting boxes are merged.
-    cascade, scale_factor, min_neighbors, min_size, max_size, equalise, roi_pad
-        :class:`~cuetrack.vision.faces.FaceDetector` parameters.
+    cascade : str
+        A cascade file path, or a file name in ``cv2.data.haarcascades``.
+    scale_factor : float
+        Image pyramid step of ``detectMultiScale``.
+    min_neighbors : int
+        Overlapping raw hits needed to keep a detection.
+    min_size, max_size : int
+        Smallest / largest face side in pixels (``max_size = 0``: no limit).
+    equalise : bool
+        Histogram-equalise each searched region (the whole image, or each region of interest).
+        Off by default: the cascade normalises each window's contrast anyway, and equalising a
+        whole image with a textured background compresses a small face's grey levels (on pasted
+        faces 2.5-3 m away global equalisation lost 23 of 60 views that plain grey finds).
+    roi_pad : float
+        Each region of interest grows by this fraction of its larger side on every side: the skin
+        of a face is narrower than the cascade's face box (which holds forehead, hair and ears)
+        and the cascade needs room around it. Measured on the simulator's ``walk`` (faces 27-67
+        px): 0.25 found the face in 44 of 120 views, 0.5 in 71, 0.75-0.8 in 86, the whole
+        image in 81.
     max_detect_width : int
         Images wider than this are searched downscaled to this width (boxes are returned in full
         image pixels); 0: always at full size.

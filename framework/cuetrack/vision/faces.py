@@ -7,6 +7,7 @@ takes those regions as boxes and maps its detections back to full-image coordina
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Callable
 from pathlib import Path
 
@@ -147,25 +148,10 @@ class FaceDetector:
 
     Parameters
     ----------
-    cascade : str
-        A cascade file path, or a file name in ``cv2.data.haarcascades``.
-    scale_factor : float
-        Image pyramid step of ``detectMultiScale``.
-    min_neighbors : int
-        Overlapping raw hits needed to keep a detection.
-    min_size, max_size : int
-        Smallest / largest face side in pixels (``max_size = 0``: no limit).
-    equalise : bool
-        Histogram-equalise each searched region (the whole image, or each region of interest).
-        Off by default: the cascade normalises each window's contrast anyway, and equalising a
-        whole image with a textured background compresses a small face's grey levels (on pasted
-        faces 2.5-3 m away global equalisation lost 23 of 60 views that plain grey finds).
-    roi_pad : float
-        Each region of interest grows by this fraction of its larger side on every side: the skin
-        of a face is narrower than the cascade's face box (which holds forehead, hair and ears)
-        and the cascade needs room around it. Measured on the simulator's ``walk`` (faces 27-67
-        px): 0.25 found the face in 44 of 120 views, 0.5 in 71, 0.75-0.8 in 86, the whole
-        image in 81.
+    config : FaceSearchConfig, optional
+        Its detector fields (``cascade``, ``scale_factor``, ``min_neighbors``, ``min_size``,
+        ``max_size``, ``equalise``, ``roi_pad``; their defaults and meaning live there); default
+        ``FaceSearchConfig()``.
 
     Raises
     ------
@@ -173,26 +159,18 @@ class FaceDetector:
         When this OpenCV has no ``CascadeClassifier`` or the cascade file is missing (5.x wheels).
     """
 
-    def __init__(
-        self,
-        cascade: str = "haarcascade_frontalface_default.xml",
-        scale_factor: float = 1.1,
-        min_neighbors: int = 4,
-        min_size: int = 20,
-        max_size: int = 0,
-        equalise: bool = False,
-        roi_pad: float = 0.75,
-    ) -> None:
-        if scale_factor <= 1.0:
-            raise ConfigError(f"face detector scale_factor must be > 1, got {scale_factor}")
-        self.cascade_name = cascade
-        self.scale_factor = float(scale_factor)
-        self.min_neighbors = int(min_neighbors)
-        self.min_size = int(min_size)
-        self.max_size = int(max_size)
-        self.equalise = bool(equalise)
-        self.roi_pad = float(roi_pad)
-        self._classifier = _load_cascade(cascade)
+    def __init__(self, config: FaceSearchConfig | None = None) -> None:
+        config = FaceSearchConfig() if config is None else config
+        if config.scale_factor <= 1.0:
+            raise ConfigError(f"face detector scale_factor must be > 1, got {config.scale_factor}")
+        self.cascade_name = config.cascade
+        self.scale_factor = float(config.scale_factor)
+        self.min_neighbors = int(config.min_neighbors)
+        self.min_size = int(config.min_size)
+        self.max_size = int(config.max_size)
+        self.equalise = bool(config.equalise)
+        self.roi_pad = float(config.roi_pad)
+        self._classifier = _load_cascade(config.cascade)
 
     @classmethod
     def from_config(cls, config: FaceSearchConfig, roi_pad: float | None = None) -> FaceDetector:
@@ -200,15 +178,7 @@ class FaceDetector:
 
         ``roi_pad`` overrides the config's (a caller that crops its own regions passes 0).
         """
-        return cls(
-            cascade=config.cascade,
-            scale_factor=config.scale_factor,
-            min_neighbors=config.min_neighbors,
-            min_size=config.min_size,
-            max_size=config.max_size,
-            equalise=config.equalise,
-            roi_pad=config.roi_pad if roi_pad is None else roi_pad,
-        )
+        return cls(config if roi_pad is None else dataclasses.replace(config, roi_pad=roi_pad))
 
     @staticmethod
     def grey(bgr: np.ndarray) -> np.ndarray:

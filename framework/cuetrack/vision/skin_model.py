@@ -21,7 +21,6 @@ from __future__ import annotations
 import zipfile
 from collections.abc import Iterable
 from dataclasses import dataclass
-from functools import cache
 from pathlib import Path
 
 import cv2
@@ -33,11 +32,6 @@ from cuetrack.vision.colour import frame_hsv, hue_bin, level_bin
 
 FORMAT_VERSION = 1
 REQUIRED_KEYS = ("histogram", "n_h", "n_s", "format_version", "provenance")
-
-# The shipped default model (trained on the UCI Skin Segmentation data set): a package resource
-# of the first-party skin plugin, found by name so that the core does not import the plugin.
-DEFAULT_MODEL_PACKAGE = "cuetrack_plugins.skin"
-DEFAULT_MODEL_RESOURCE = "models/uci_skin_hs30x32.npz"
 
 PAPER_SKIN_THRESHOLD = 0.006
 
@@ -198,11 +192,6 @@ class SkinModel:
             raise DataError(str(exc), path=path) from None
         return cls(hist, provenance)
 
-    @classmethod
-    def default(cls) -> SkinModel:
-        """The shipped model: 30 x 32 bins trained on the UCI Skin Segmentation data set."""
-        return _default_model()
-
     # -- use -----------------------------------------------------------------------------------
 
     def probability_of_hsv(self, h: np.ndarray, s: np.ndarray) -> np.ndarray:
@@ -284,17 +273,3 @@ def _check_histogram(hist: np.ndarray) -> None:
     total = float(hist.sum())
     if abs(total - 1.0) > 1e-6:
         raise ValueError(f"skin histogram is not normalised (sums to {total:.6g}, expected 1)")
-
-
-@cache
-def _default_model() -> SkinModel:
-    from importlib import resources
-
-    try:
-        resource = resources.files(DEFAULT_MODEL_PACKAGE).joinpath(DEFAULT_MODEL_RESOURCE)
-    except ModuleNotFoundError:
-        raise DataError(
-            f"the default skin model ships with package '{DEFAULT_MODEL_PACKAGE}', which is not installed"
-        ) from None
-    with resources.as_file(resource) as path:
-        return SkinModel.load(path)

@@ -55,30 +55,27 @@ def face_box_head(box: np.ndarray) -> tuple[np.ndarray, float]:
 
 
 class BodyHistogramCue:
-    """Torso colour-histogram likelihood (Eqs. 16-18) with optional target adaptation."""
+    """Torso colour-histogram likelihood (Eqs. 16-18) with optional target adaptation.
+
+    Parameters
+    ----------
+    params : BodyCueParams
+        Validated parameters (:func:`validate`); the defaults live there.
+    """
 
     name = "body"
 
-    def __init__(
-        self,
-        sigma2: float = 0.12,
-        n_h: int = 30,
-        n_s: int = 32,
-        n_v: int = 10,
-        s_min: float = 0.1,
-        v_min: float = 0.2,
-        samples_per_side: int = 12,
-        adapt_rate: float = 0.0,
-        adapt_max_distance: float = 0.3,
-    ) -> None:
-        self.sigma2 = float(sigma2)
-        self.n_h, self.n_s, self.n_v = int(n_h), int(n_s), int(n_v)
-        self.s_min, self.v_min = float(s_min), float(v_min)
+    def __init__(self, params: BodyCueParams | None = None) -> None:
+        params = BodyCueParams() if params is None else params
+        self.params = params
+        self.sigma2 = float(params.sigma2)
+        self.n_h, self.n_s, self.n_v = int(params.n_h), int(params.n_s), int(params.n_v)
+        self.s_min, self.v_min = float(params.s_min), float(params.v_min)
         self.binning = HsvBinning(self.n_h, self.n_s, self.n_v, self.s_min, self.v_min)
         self.n_bins = self.binning.n_bins
-        self.samples_per_side = int(samples_per_side)
-        self.adapt_rate = float(adapt_rate)
-        self.adapt_max_distance = float(adapt_max_distance)
+        self.samples_per_side = int(params.samples_per_side)
+        self.adapt_rate = float(params.adapt_rate)
+        self.adapt_max_distance = float(params.adapt_max_distance)
         self._log_norm = -0.5 * math.log(2.0 * math.pi * self.sigma2)
         self.unseen_log_lik = self.log_likelihood_of_distance(np.float64(1.0)).item()
         self.targets: list[np.ndarray | None] = []
@@ -234,14 +231,4 @@ def validate(params: BodyCueParams, where: str = "body") -> None:
 def build_body_cue(params: BodyCueParams, context: object = None) -> BodyHistogramCue:
     """Factory registered as cue ``body``."""
     validate(params, getattr(context, "path", "") or "body")
-    return BodyHistogramCue(
-        sigma2=params.sigma2,
-        n_h=params.n_h,
-        n_s=params.n_s,
-        n_v=params.n_v,
-        s_min=params.s_min,
-        v_min=params.v_min,
-        samples_per_side=params.samples_per_side,
-        adapt_rate=params.adapt_rate,
-        adapt_max_distance=params.adapt_max_distance,
-    )
+    return BodyHistogramCue(params)

@@ -17,6 +17,7 @@ from cuetrack.interfaces import Frame, Initialisation, TargetInfo
 from cuetrack.state import POSITION, make_states
 from cuetrack.vision.face_search import FaceMatch, FaceSearch, FaceSearchConfig, match_candidates
 from cuetrack_plugins.face_detection.params import FaceDetectionParams
+from cuetrack_plugins.skin.default_model import default_skin_model
 
 
 def draw_particles(
@@ -79,7 +80,7 @@ class FaceDetectionInitialiser:
         Two or more calibrated cameras.
     params : FaceDetectionParams
     skin_model : object with ``skin_mask(bgr, threshold)``, optional
-        Defaults to the packaged skin model (when ``use_skin_roi``).
+        Default: the skin plugin's shipped model (:func:`~cuetrack_plugins.skin.default_model.default_skin_model`).
     """
 
     def __init__(self, rig: Rig, params: FaceDetectionParams, skin_model: Any = None) -> None:
@@ -92,6 +93,8 @@ class FaceDetectionInitialiser:
                 raise ConfigError(f"initialiser 'face_detection': {key} must be > 0")
         self.rig = rig
         self.params = params
+        if skin_model is None:  # the skin plugin's shipped model
+            skin_model = default_skin_model()
         self.search = FaceSearch(FaceSearchConfig.from_params(params), skin_model=skin_model)
         self.last_match: FaceMatch | None = None
 

@@ -24,6 +24,7 @@ from cuetrack.vision.colour import LazyImage, frame_hsv_lazy
 from cuetrack.vision.cue_utils import sum_over_cameras, unit_disk_pattern
 from cuetrack.vision.kernels import disk_table_mean
 from cuetrack.vision.skin_model import SkinModel
+from cuetrack_plugins.skin.default_model import default_skin_model
 from cuetrack_plugins.skin.params import SkinCueParams
 
 MODES = ("disk", "centre")
@@ -34,40 +35,23 @@ class SkinColourCue:
 
     Parameters
     ----------
+    params : SkinCueParams
+        Validated parameters (:func:`validate`; the defaults and their meaning live there).
     model : SkinModel
-    mode : ``"disk"`` or ``"centre"``
-    disk_samples : int
-        Points per particle in ``disk`` mode.
-    disk_scale : float
-        Sampled disk radius / projected head radius.
-    floor : float
-        Probability floor (> 0).
-    weight : float
-        Exponent on the likelihood.
-    face_drop : float
-        The sampled disk's centre lies this many projected head radii below the projected head
-        centre (0: at it).
+        The model ``params.model`` names (:func:`load_model`).
     """
 
     name = "skin"
 
-    def __init__(
-        self,
-        model: SkinModel,
-        mode: str = "disk",
-        disk_samples: int = 16,
-        disk_scale: float = 0.6,
-        floor: float = 1e-4,
-        weight: float = 1.0,
-        face_drop: float = 0.0,
-    ) -> None:
+    def __init__(self, params: SkinCueParams, model: SkinModel) -> None:
+        self.params = params
         self.model = model
-        self.mode = mode
-        self.floor = float(floor)
-        self.weight = float(weight)
-        self.disk_scale = float(disk_scale)
-        self.face_drop = float(face_drop)
-        self.pattern = unit_disk_pattern(disk_samples if mode == "disk" else 1)
+        self.mode = params.mode
+        self.floor = float(params.floor)
+        self.weight = float(params.weight)
+        self.disk_scale = float(params.disk_scale)
+        self.face_drop = float(params.face_drop)
+        self.pattern = unit_disk_pattern(params.disk_samples if params.mode == "disk" else 1)
         # q_skin of every raw (H, S) byte pair, indexed by (H << 8) | S (the model's public lookup).
         keys = np.arange(65536)
         self.table = np.ascontiguousarray(
@@ -129,7 +113,7 @@ class SkinColourCue:
 def load_model(spec: str, where: str) -> SkinModel:
     """``"default"`` or a path -> SkinModel (file problems are a one-line DataError naming it)."""
     if spec == "default":
-        return SkinModel.default()
+        return default_skin_model()
     if not spec:
         raise ConfigError(
             f"{where}.model is empty: give 'default' or the path of a .npz skin model"
@@ -163,12 +147,4 @@ def build_skin_cue(params: SkinCueParams, context: object = None) -> SkinColourC
     """Factory registered as cue ``skin``."""
     where = getattr(context, "path", "") or "skin"
     validate(params, where)
-    return SkinColourCue(
-        load_model(params.model, where),
-        mode=params.mode,
-        disk_samples=params.disk_samples,
-        disk_scale=params.disk_scale,
-        floor=params.floor,
-        weight=params.weight,
-        face_drop=params.face_drop,
-    )
+    return SkinColourCue(params, load_model(params.model, where))

@@ -21,6 +21,7 @@ from cuetrack.errors import ConfigError
 from cuetrack.geometry.rig import Rig
 from cuetrack.interfaces import Estimate, Frame
 from cuetrack.vision.face_search import FaceMatch, FaceSearch, FaceSearchConfig
+from cuetrack_plugins.skin.default_model import default_skin_model
 from cuetrack_plugins.triangulation_kalman.params import TriangulationKalmanParams
 
 # Measurement matrix: the filter observes the position part of (x, y, z, vx, vy, vz).
@@ -76,6 +77,8 @@ class TriangulationKalmanTracker:
             )
         self.rig = rig
         self.params = params
+        if skin_model is None:  # the skin plugin's shipped model
+            skin_model = default_skin_model()
         self.search = FaceSearch(FaceSearchConfig.from_params(params), skin_model=skin_model)
         self.reset()
 

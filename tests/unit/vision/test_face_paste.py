@@ -32,7 +32,9 @@ def test_pasted_face_is_detected_where_it_was_projected(shared_data, rng):
     centres, widths, _ = rig.project(face[None], np.array([2 * radius]))
     for c, view in enumerate(views):
         assert view.shape == (480, 640, 3) and view.dtype == np.uint8
-        boxes = FaceDetector(roi_pad=0.0).detect(view, rois=np.array([[200, 120, 300, 260]]))
+        boxes = FaceDetector(FaceSearchConfig(roi_pad=0.0)).detect(
+            view, rois=np.array([[200, 120, 300, 260]])
+        )
         assert boxes.shape == (1, 4)
         x, y, w, h = boxes[0]
         # The face point is the box's eye point (FaceSearchConfig.eye_height above its centre).

@@ -10,6 +10,7 @@ import pytest
 
 from cuetrack.errors import ConfigError
 from cuetrack.vision.face_paste import FaceTemplate, paste_face, textured_background
+from cuetrack.vision.face_search_config import FaceSearchConfig
 from cuetrack.vision.faces import FaceDetector, box_iou, merge_duplicates, pad_boxes
 
 
@@ -29,7 +30,7 @@ def _annotations(xml_path):
 
 def test_missing_cascade_is_a_one_line_config_error():
     with pytest.raises(ConfigError) as err:
-        FaceDetector(cascade="no_such_cascade.xml")
+        FaceDetector(FaceSearchConfig(cascade="no_such_cascade.xml"))
     msg = str(err.value)
     assert "no_such_cascade.xml" in msg and "opencv-python-headless<5" in msg
     assert "\n" not in msg
@@ -37,7 +38,7 @@ def test_missing_cascade_is_a_one_line_config_error():
 
 def test_cascade_by_path(detector):
     path = cv2.data.haarcascades + "haarcascade_frontalface_default.xml"
-    assert FaceDetector(cascade=path).cascade_name == path
+    assert FaceDetector(FaceSearchConfig(cascade=path)).cascade_name == path
 
 
 def test_dlib_testing_faces_recall(shared_data, detector):
@@ -80,7 +81,7 @@ def two_faces(shared_data, detector):
 
 def test_rois_restrict_detection_and_map_back(two_faces, detector):
     everywhere = detector.detect(two_faces)
-    exact = FaceDetector(roi_pad=0.0)  # search exactly inside the given regions
+    exact = FaceDetector(FaceSearchConfig(roi_pad=0.0))  # search exactly inside the given regions
     right = exact.detect(two_faces, rois=np.array([[400, 100, 160, 160]]))
     assert right.shape == (1, 4)
     x, y, w, h = right[0]
@@ -92,7 +93,9 @@ def test_rois_restrict_detection_and_map_back(two_faces, detector):
 def test_padding_gives_the_cascade_the_whole_face(two_faces, detector):
     """A region around the face's central skin only: the padded search still finds the face."""
     centre_only = np.array([[455, 160, 50, 45]])
-    assert FaceDetector(roi_pad=0.0).detect(two_faces, rois=centre_only).shape == (0, 4)
+    assert FaceDetector(FaceSearchConfig(roi_pad=0.0)).detect(
+        two_faces, rois=centre_only
+    ).shape == (0, 4)
     found = detector.detect(two_faces, rois=centre_only)
     assert found.shape[0] >= 1
     assert np.min(np.abs(found[:, 0] + found[:, 2] / 2 - 480)) < 8
@@ -100,7 +103,7 @@ def test_padding_gives_the_cascade_the_whole_face(two_faces, detector):
 
 def test_overlapping_rois_give_one_face(two_faces):
     rois = np.array([[400, 100, 160, 160], [410, 110, 150, 150], [100, 100, 130, 160]])
-    boxes = FaceDetector(roi_pad=0.0).detect(two_faces, rois=rois)
+    boxes = FaceDetector(FaceSearchConfig(roi_pad=0.0)).detect(two_faces, rois=rois)
     assert boxes.shape == (2, 4)
     centres_u = sorted(boxes[:, 0] + boxes[:, 2] / 2)
     assert abs(centres_u[0] - 160) < 10 and abs(centres_u[1] - 480) < 10

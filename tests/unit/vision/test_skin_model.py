@@ -9,6 +9,7 @@ import pytest
 from cuetrack.errors import DataError
 from cuetrack.interfaces import Frame
 from cuetrack.vision.skin_model import SkinModel, frame_skin_probability, read_uci_file
+from cuetrack_plugins.skin.default_model import default_skin_model
 
 
 def _uci(shared_data):
@@ -27,16 +28,16 @@ def test_uci_half_split_accuracy_above_098(shared_data, rng):
 
 
 def test_shipped_model_loads_without_shared_data():
-    model = SkinModel.default()
+    model = default_skin_model()
     assert model.histogram.shape == (30, 32)
     assert model.histogram.sum() == pytest.approx(1.0)
     assert "UCI" in model.provenance and "CC BY 4.0" in model.provenance
-    assert SkinModel.default() is model  # loaded once
+    assert default_skin_model() is model  # loaded once
 
 
 def test_shipped_model_is_the_one_the_uci_data_trains(shared_data):
     trained = SkinModel.from_uci_file(_uci(shared_data))
-    np.testing.assert_allclose(SkinModel.default().histogram, trained.histogram, atol=1e-12)
+    np.testing.assert_allclose(default_skin_model().histogram, trained.histogram, atol=1e-12)
 
 
 def test_from_pixels_counts_hue_saturation_bins_and_ignores_value():
@@ -51,7 +52,7 @@ def test_from_pixels_counts_hue_saturation_bins_and_ignores_value():
 
 
 def test_probability_image_is_a_per_pixel_lookup(rng):
-    model = SkinModel.default()
+    model = default_skin_model()
     bgr = rng.integers(0, 256, (9, 11, 3), dtype=np.uint8)
     hsv = cv2.cvtColor(bgr, cv2.COLOR_BGR2HSV).astype(int)
     expected = model.histogram[hsv[..., 0] * 30 // 180, hsv[..., 1] * 32 // 256]
