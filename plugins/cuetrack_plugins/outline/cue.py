@@ -29,7 +29,7 @@ measured in docs/explanation/measured-defaults.md, section 9).
 
 The gradient is computed once per camera and frame, over the rectangle the outlines cover
 (:class:`GradientCache`, shared by the layers of a step); the sums over the outline points are
-a compiled loop (:func:`cuetrack.vision.kernels.outline_sums`, numpy twin without numba).
+a compiled loop (:func:`cuetrack_plugins.outline.kernels.outline_sums`, numpy twin without numba).
 """
 
 from __future__ import annotations
@@ -43,7 +43,7 @@ from cuetrack.errors import ConfigError
 from cuetrack.geometry.rig import Rig
 from cuetrack.interfaces import Frame, ParticleViews, TargetInfo
 from cuetrack.state import POSITION
-from cuetrack.vision import kernels
+from cuetrack_plugins.outline import kernels
 from cuetrack_plugins.outline.params import OutlineCueParams
 
 

@@ -32,7 +32,7 @@ from cuetrack.errors import ConfigError
 from cuetrack.geometry.rig import Rig
 from cuetrack.interfaces import Frame, ParticleViews, TargetInfo
 from cuetrack.state import POSITION, RADIUS
-from cuetrack.vision import kernels
+from cuetrack_plugins.stereo import kernels
 from cuetrack_plugins.stereo.params import StereoCueParams
 
 SURFACES = ("auto", "plane", "sphere")
@@ -168,7 +168,7 @@ class StereoConsistencyCue:
         return np.stack([u, v], axis=2)
 
     def _view(self, frame: Frame, cam: int, views: ParticleViews) -> tuple | None:
-        """What :func:`cuetrack.vision.kernels.pair_ncc` needs of camera ``cam``; None without an image.
+        """What :func:`cuetrack_plugins.stereo.kernels.pair_ncc` needs of camera ``cam``; None without an image.
 
         ``(uv0, axes, grey, origin, width, height)``: the patch frames and the blurred grey crop
         ``(h, w) float32`` whose top-left pixel is ``origin``. Only the part of the image that the

@@ -21,6 +21,7 @@ from cuetrack.plugin_host import PluginHost
 from cuetrack.state import make_states
 from cuetrack.vision import kernels
 from cuetrack.vision.colour import HsvBinning, frame_bins_lazy, frame_hsv
+from cuetrack_plugins.stereo import kernels as stereo_kernels
 
 REFERENCE = Path(__file__).resolve().parents[3] / "benchmarks" / "reference_cues.py"
 KERNELS = ["numpy", "numba"]
@@ -146,7 +147,7 @@ def test_results_do_not_depend_on_the_converted_region(scene, kernel_path, name,
         frame_hsv(full, cam)
         frame_bins_lazy(full, cam, binning).full()
     # and the stereo cue's grey crop is the whole image
-    monkeypatch.setattr(kernels, "patch_box", lambda uv0, axes, offsets, w, h: (0, h, 0, w))
+    monkeypatch.setattr(stereo_kernels, "patch_box", lambda uv0, axes, offsets, w, h: (0, h, 0, w))
     expected = cue.log_likelihood(project_particles(rig, states, full), full)
     np.testing.assert_array_equal(got, expected)
     assert (

@@ -1,4 +1,8 @@
-"""The cues' inner loops: compiled (numba) and numpy twins agree; lazy region images are exact."""
+"""The cues' inner loops: compiled (numba) and numpy twins agree; lazy region images are exact.
+
+The core's loops (:mod:`cuetrack.vision.kernels`) and the plugins' own (stereo, outline), all
+switched by the core's ``kernels.ENABLED``.
+"""
 
 from __future__ import annotations
 
@@ -16,6 +20,8 @@ from cuetrack.vision.colour import (
     frame_hsv_lazy,
     hsv_to_bins,
 )
+from cuetrack_plugins.outline import kernels as outline_kernels
+from cuetrack_plugins.stereo import kernels as stereo_kernels
 
 needs_numba = pytest.mark.skipif(
     not kernels.HAVE_NUMBA, reason="numba is not installed (optional extra 'fast')"
@@ -142,12 +148,12 @@ def test_patch_kernels_agree(rng, monkeypatch):
     other = (uv0 + np.float32(1.5), axes * np.float32(1.1), grey[::-1].copy(), (0, 0), 80, 60)
     slices = [slice(0, 12), slice(12, 30)]
     compiled, numpy_twin = both_paths(
-        monkeypatch, lambda: kernels.pair_ncc(view, other, offsets, slices, 0.5)
+        monkeypatch, lambda: stereo_kernels.pair_ncc(view, other, offsets, slices, 0.5)
     )
     np.testing.assert_allclose(compiled, numpy_twin, rtol=0, atol=1e-12)
     assert np.isnan(numpy_twin[:, 0]).all() and np.isfinite(numpy_twin).sum() > 100
-    box = kernels.patch_box(uv0, axes, offsets, 80, 60)
-    u, v = kernels.patch_coordinates(uv0, axes, offsets)
+    box = stereo_kernels.patch_box(uv0, axes, offsets, 80, 60)
+    u, v = stereo_kernels.patch_coordinates(uv0, axes, offsets)
     with np.errstate(invalid="ignore"):
         inside = (u >= 0) & (u <= 79) & (v >= 0) & (v <= 59)
     ui, vi = (u[inside] + np.float32(0.5)).astype(int), (v[inside] + np.float32(0.5)).astype(int)
@@ -168,7 +174,8 @@ def test_outline_kernels_agree(rng, monkeypatch):
     gx = cv2.Sobel(grey, cv2.CV_32F, 1, 0, ksize=3)
     gy = cv2.Sobel(grey, cv2.CV_32F, 0, 1, ksize=3)
     compiled, numpy_twin = both_paths(
-        monkeypatch, lambda: kernels.outline_sums(uv0, down, points, normals, gx, gy, (5, 3))
+        monkeypatch,
+        lambda: outline_kernels.outline_sums(uv0, down, points, normals, gx, gy, (5, 3)),
     )
     np.testing.assert_allclose(compiled, numpy_twin, rtol=1e-9, atol=1e-9)
     assert (numpy_twin[:2] == 0).all()

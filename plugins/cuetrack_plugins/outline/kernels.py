@@ -1,0 +1,146 @@
+"""The outline cue's inner loop: image gradient along each particle's projected head ellipse,
+compiled when numba is available, with its numpy twin (:mod:`cuetrack.vision.kernels`).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from cuetrack.vision.kernels import compile_loop, enabled
+
+
+def _outline_sums_py(uv0, down, points, normals, gx, gy, gy0, gx0, out):
+    """Per particle: sum of |n . g|, sum of |g| and the count of points inside the gradient crop."""
+    n = uv0.shape[0]
+    k = points.shape[0]
+    h, w = gx.shape
+    for p in range(n):
+        aligned = 0.0
+        magnitude = 0.0
+        count = 0
+        dx, dy = down[p, 0], down[p, 1]
+        rx, ry = dy, -dx  # right: down turned a quarter
+        length = math.sqrt(dx * dx + dy * dy)
+        cu, cv = uv0[p, 0] - gx0, uv0[p, 1] - gy0
+        if not (length > 0.0 and math.isfinite(cu + cv + length)):
+            out[p, 0], out[p, 1], out[p, 2] = 0.0, 0.0, 0.0
+            continue
+        inv = 1.0 / length
+        for j in range(k):
+            u = cu + points[j, 0] * rx + points[j, 1] * dx
+            v = cv + points[j, 0] * ry + points[j, 1] * dy
+            if u < 0.0 or v < 0.0:
+                continue
+            b = int(u)
+            a = int(v)
+            if b >= w - 1 or a >= h - 1:
+                continue
+            fu = u - b
+            fv = v - a
+            # The numpy twin's order of operations, so both paths agree to rounding.
+            sx = (gx[a, b] * (1 - fu) + gx[a, b + 1] * fu) * (1 - fv) + (
+                gx[a + 1, b] * (1 - fu) + gx[a + 1, b + 1] * fu
+            ) * fv
+            sy = (gy[a, b] * (1 - fu) + gy[a, b + 1] * fu) * (1 - fv) + (
+                gy[a + 1, b] * (1 - fu) + gy[a + 1, b + 1] * fu
+            ) * fv
+            nx = (normals[j, 0] * rx + normals[j, 1] * dx) * inv
+            ny = (normals[j, 0] * ry + normals[j, 1] * dy) * inv
+            aligned += abs(sx * nx + sy * ny)
+            magnitude += math.sqrt(sx * sx + sy * sy)
+            count += 1
+        out[p, 0], out[p, 1], out[p, 2] = aligned, magnitude, count
+
+
+_outline_sums_nb = compile_loop(_outline_sums_py)
+
+
+def outline_geometry(
+    uv0: np.ndarray, down: np.ndarray, points: np.ndarray, normals: np.ndarray
+) -> tuple[np.ndarray, ...]:
+    """Every particle's outline points and unit normals in the image (numpy).
+
+    Parameters
+    ----------
+    uv0 : (N, 2) float64
+        Ellipse centres (pixels).
+    down : (N, 2) float64
+        Pixel vector of one head radius down; "right" is it turned a quarter, ``(dy, -dx)``.
+    points, normals : (K, 2) float64
+        Outline points and their unit normals as ``(right, down)`` coefficients.
+
+    Returns
+    -------
+    u, v, nx, ny : (N, K) float64
+        Point positions and normals (unit: right and down are orthogonal and equally long, so
+        the normal's coefficients are divided by their length; 0 where ``down`` is 0).
+    """
+    right = np.stack([down[:, 1], -down[:, 0]], axis=1)
+    u = (
+        uv0[:, None, 0]
+        + points[None, :, 0] * right[:, None, 0]
+        + points[None, :, 1] * down[:, None, 0]
+    )
+    v = (
+        uv0[:, None, 1]
+        + points[None, :, 0] * right[:, None, 1]
+        + points[None, :, 1] * down[:, None, 1]
+    )
+    length = np.hypot(down[:, 0], down[:, 1])
+    scale = np.where(length > 0, length, 1.0)[:, None]
+    nx = (normals[None, :, 0] * right[:, None, 0] + normals[None, :, 1] * down[:, None, 0]) / scale
+    ny = (normals[None, :, 0] * right[:, None, 1] + normals[None, :, 1] * down[:, None, 1]) / scale
+    return u, v, nx, ny
+
+
+def outline_sums(uv0, down, points, normals, gx, gy, origin) -> np.ndarray:
+    """Gradient sums along every particle's outline ellipse (the outline cue's inner loop).
+
+    Parameters
+    ----------
+    uv0 : (N, 2) float64
+        Ellipse centres (pixels; NaN: no outline).
+    down : (N, 2) float64
+        Pixel vector of one head radius down (see :func:`outline_geometry`).
+    points, normals : (K, 2) float64
+        Outline points and their unit normals as ``(right, down)`` coefficients.
+    gx, gy : (h, w) float32
+        Image gradient of a crop whose top-left pixel is ``origin = (y0, x0)``.
+
+    Returns
+    -------
+    (N, 3) float64
+        ``sum |n . g|``, ``sum |g|`` and the number of points (bilinear: with all four
+        neighbours inside the crop) each sum covers.
+    """
+    uv0 = np.ascontiguousarray(uv0, dtype=np.float64)
+    down = np.ascontiguousarray(down, dtype=np.float64)
+    gy0, gx0 = int(origin[0]), int(origin[1])
+    out = np.zeros((uv0.shape[0], 3), np.float64)
+    if enabled():
+        _outline_sums_nb(uv0, down, points, normals, gx, gy, gy0, gx0, out)
+        return out
+    h, w = gx.shape
+    u, v, nx, ny = outline_geometry(uv0, down, points, normals)
+    u, v = u - gx0, v - gy0
+    length = np.hypot(down[:, 0], down[:, 1])
+    ok = (np.isfinite(u) & np.isfinite(v)) & (np.isfinite(length) & (length > 0))[:, None]
+    j0 = np.floor(np.where(ok, u, -1.0))
+    i0 = np.floor(np.where(ok, v, -1.0))
+    inside = ok & (j0 >= 0) & (j0 < w - 1) & (i0 >= 0) & (i0 < h - 1)
+    fu = np.where(inside, u - j0, 0.0)
+    fv = np.where(inside, v - i0, 0.0)
+    flat = np.where(inside, i0 * w + j0, 0).astype(np.intp)
+    sampled = []
+    for image in (gx, gy):
+        f = image.ravel().astype(np.float64)
+        top = f[flat] * (1 - fu) + f[flat + 1] * fu
+        bottom = f[flat + w] * (1 - fu) + f[flat + w + 1] * fu
+        sampled.append(top * (1 - fv) + bottom * fv)
+    sx, sy = sampled
+    out[:, 0] = np.where(inside, np.abs(sx * nx + sy * ny), 0.0).sum(axis=1)
+    out[:, 1] = np.where(inside, np.hypot(sx, sy), 0.0).sum(axis=1)
+    out[:, 2] = inside.sum(axis=1)
+    return out
