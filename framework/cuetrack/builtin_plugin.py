@@ -6,7 +6,7 @@ Factories are lazy ``"module:factory"`` references, so plugin discovery stays ch
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, cast
 
 from cuetrack.filtering.motion import ConstantVelocityParams
 from cuetrack.filtering.particle_filter import ParticleFilterParams
@@ -37,7 +37,7 @@ class ResamplerFactory:
     def __call__(self, params: Any, context: Any) -> Resampler:
         from cuetrack.filtering.resampling import RESAMPLERS
 
-        return RESAMPLERS[self.name]  # type: ignore[no-any-return]
+        return cast(Resampler, RESAMPLERS[self.name])
 
 
 @hookimpl

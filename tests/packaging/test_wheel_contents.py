@@ -38,7 +38,9 @@ def _expected(root: Path, package: str, patterns: tuple[str, ...]) -> set[str]:
 def test_wheel_has_every_module_and_config(wheel_names):
     expected = (
         _expected(REPO / "framework" / "cuetrack", "cuetrack", ("*.py", "py.typed"))
-        | _expected(REPO / "plugins" / "cuetrack_plugins", "cuetrack_plugins", ("*.py", "*.npz"))
+        | _expected(
+            REPO / "plugins" / "cuetrack_plugins", "cuetrack_plugins", ("*.py", "*.npz", "py.typed")
+        )
         | _expected(REPO / "conf", "cuetrack/conf", ("*.yaml", "*.py"))
     )
     missing = sorted(expected - wheel_names)
@@ -49,3 +51,7 @@ def test_wheel_has_no_generic_top_level(wheel_names):
     tops = {name.split("/")[0] for name in wheel_names if not name.endswith(".dist-info")}
     tops = {t for t in tops if not t.endswith(".dist-info")}
     assert tops == {"cuetrack", "cuetrack_plugins"}, tops
+
+
+def test_both_packages_are_marked_typed(wheel_names):
+    assert {"cuetrack/py.typed", "cuetrack_plugins/py.typed"} <= wheel_names

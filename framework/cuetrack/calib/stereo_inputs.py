@@ -59,7 +59,7 @@ def to_grey(image: np.ndarray) -> np.ndarray:
         raise DataError(f"expected a grey or BGR image, got an array of shape {image.shape}")
     if image.dtype != np.uint8:
         # Chessboard detection wants 8 bits; scale other depths to the full 0..255 range.
-        image = cv2.normalize(image, None, 0, 255, cv2.NORM_MINMAX).astype(np.uint8)
+        image = cv2.normalize(image, None, 0, 255, cv2.NORM_MINMAX).astype(np.uint8)  # type: ignore[call-overload]
     return image
 
 

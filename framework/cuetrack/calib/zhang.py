@@ -199,7 +199,7 @@ def calibrate_stereo(
     _check_finite("left camera calibration", rms_left, K1, D1)
     rms_right, K2, D2, _, _ = cv2.calibrateCamera(objects, right_corners, size, None, None)
     _check_finite("right camera calibration", rms_right, K2, D2)
-    result = cv2.stereoCalibrateExtended(
+    result = cv2.stereoCalibrateExtended(  # type: ignore[call-overload]
         objects, left_corners, right_corners, K1, D1, K2, D2, size, None, None,
         flags=cv2.CALIB_FIX_INTRINSIC, criteria=STEREO_CRITERIA,
     )  # fmt: skip

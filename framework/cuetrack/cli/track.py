@@ -122,7 +122,7 @@ def one_line_warnings() -> Iterator[None]:
     with warnings.catch_warnings():  # restores showwarning on exit
         show_default = warnings.showwarning
 
-        def show(message, category, filename, lineno, file=None, line=None):  # type: ignore[no-untyped-def]
+        def show(message, category, filename, lineno, file=None, line=None):
             if issubclass(category, (SequenceWarning, CameraFaultWarning)):
                 print(f"cuetrack: warning: {' '.join(str(message).split())}", file=sys.stderr)
             else:

@@ -78,5 +78,6 @@ class BuildContext:
 
 def build_tracker(node: Any, context: BuildContext) -> Any:
     """Build the tracker described by the ``tracker`` config node (it carries ``_name``)."""
-    name = node["_name"] if not dataclasses.is_dataclass(node) else node._name
+    tracker: Any = node  # a tracker schema instance (first field _name) or a config node
+    name = tracker._name if dataclasses.is_dataclass(node) else tracker["_name"]
     return context.build("tracker", str(name), node, path="tracker")

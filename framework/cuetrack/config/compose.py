@@ -316,4 +316,4 @@ def build_tracker_for(cfg: Any, rig: Any) -> Tracker:
     from cuetrack.plugin_host.host import default_host
 
     context = BuildContext(registry=default_host().registry, rig=rig, seed=int(cfg.seed))
-    return build_tracker(cfg.tracker, context)  # type: ignore[no-any-return]
+    return build_tracker(cfg.tracker, context)

@@ -100,7 +100,7 @@ def caliscope_frames(session_dir: Path, cams: list[int], track_cams: list[int]):
     current: dict[int, np.ndarray | None] = {cam: None for cam in cams}
     try:
         for sync in common:
-            out = []
+            out = []  # type: ignore[var-annotated]
             for cam in cams:
                 where = np.flatnonzero(stamps[cam].sync_index == sync)
                 if where.size == 0:

@@ -110,7 +110,7 @@ def run_eval_job(cfg: Any, run_dir: Path, overrides: list[str] | None = None) ->
         )
     bar.close()
 
-    values: dict[str, Any] = dict(ident)
+    values: dict[str, Any] = dict(ident)  # type: ignore[no-redef]
     truth = source.groundtruth
     values["has_groundtruth"] = truth is not None
     if truth is not None:

@@ -149,7 +149,7 @@ def load_truth(values: dict[str, Any]) -> tuple[GroundTruth | None, dict[int, bo
     except CuetrackError as exc:
         log.warning("%s", exc)
         return None, None
-    return truth, read_visibility(folder)
+    return truth, read_visibility(folder)  # type: ignore[return-value]
 
 
 def job_frames(
@@ -183,7 +183,7 @@ def job_frames(
             if aligned is not None
             else np.ones(len(frames), bool)
         )
-        hidden, partly = hidden_masks(frames, visible, present)
+        hidden, partly = hidden_masks(frames, visible, present)  # type: ignore[arg-type]
     return JobFrames(frames, cols["t"], xyz, aligned, hidden, partly)
 
 

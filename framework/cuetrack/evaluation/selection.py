@@ -23,7 +23,7 @@ def _params_of(metric_params: Any) -> dict[str, Any]:
     if metric_params is None:
         return {}
     if isinstance(metric_params, DictConfig):
-        return dict(OmegaConf.to_container(metric_params, resolve=True))
+        return dict(OmegaConf.to_container(metric_params, resolve=True))  # type: ignore[arg-type]
     return dict(metric_params)
 
 

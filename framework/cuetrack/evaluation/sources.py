@@ -73,7 +73,7 @@ def scene_overrides(scene: Any) -> dict[str, Any]:
         if isinstance(scene, DictConfig)
         else dict(scene)
     )
-    return {k: v for k, v in data.items() if v is not None and v != {}}
+    return {k: v for k, v in data.items() if v is not None and v != {}}  # type: ignore[misc, union-attr]
 
 
 def sequence_spec(cfg: Any) -> SequenceSpec:
@@ -88,7 +88,7 @@ def sequence_spec(cfg: Any) -> SequenceSpec:
                     "no sequence: set sequence=PATH, sequence=sim:NAME or scenario=NAME"
                 )
             scenario = (
-                dict(OmegaConf.to_container(node, resolve=True))
+                dict(OmegaConf.to_container(node, resolve=True))  # type: ignore[arg-type]
                 if isinstance(node, DictConfig)
                 else node
             )
@@ -118,9 +118,8 @@ def simulator_config(spec: SequenceSpec) -> Any:
     """Validate a simulated scene's settings without rendering (ConfigError if bad)."""
     from cuetrack.sim.config import compose_config
 
-    return compose_config(
-        spec.scenario, seed=spec.scene_seed, n_frames=spec.n_frames, **spec.overrides
-    )
+    scenario: Any = spec.scenario  # None only for a folder spec, which is never simulated
+    return compose_config(scenario, seed=spec.scene_seed, n_frames=spec.n_frames, **spec.overrides)
 
 
 def sequence_folder(spec: SequenceSpec) -> Path:
@@ -130,10 +129,9 @@ def sequence_folder(spec: SequenceSpec) -> Path:
         return spec.folder
     from cuetrack.sim import ensure_sequence
 
+    scenario: Any = spec.scenario  # None only for a folder spec, which is never simulated
     return Path(
-        ensure_sequence(
-            spec.scenario, seed=spec.scene_seed, n_frames=spec.n_frames, **spec.overrides
-        )
+        ensure_sequence(scenario, seed=spec.scene_seed, n_frames=spec.n_frames, **spec.overrides)
     )
 
 

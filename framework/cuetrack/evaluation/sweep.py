@@ -71,7 +71,7 @@ def sweep_jobs(config_name: str, argv: Sequence[str]) -> list[list[str]]:
     try:
         # The search path Hydra will use (--config-dir); it clears Hydra's global state around it.
         with command_line_hydra(list(argv)):
-            cfg = compose(config_name=config_name, overrides=fixed, return_hydra_config=True)
+            cfg = compose(config_name=config_name, overrides=fixed, return_hydra_config=True)  # type: ignore[arg-type]
             params = cfg.hydra.sweeper.get("params", None)
             params = {} if params is None else OmegaConf.to_container(params, resolve=True)
     except (HydraException, OmegaConfBaseException) as exc:
@@ -83,8 +83,8 @@ def sweep_jobs(config_name: str, argv: Sequence[str]) -> list[list[str]]:
     for raw in _user_overrides(list(argv))[0]:
         key, _, value = raw.lstrip("+").partition("=")
         if key.startswith(prefix):
-            params[key[len(prefix) :]] = value
-    from_config = [f"{key}={value}" for key, value in params.items()]
+            params[key[len(prefix) :]] = value  # type: ignore[call-overload, index]
+    from_config = [f"{key}={value}" for key, value in params.items()]  # type: ignore[str-bytes-safe, union-attr]
     try:
         every = parser.parse_overrides(from_config + overrides)
         batches = BasicSweeper.split_arguments(every, max_batch_size=None)

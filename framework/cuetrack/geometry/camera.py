@@ -179,7 +179,7 @@ class Camera:
             _UNDISTORT_MAX_ITER,
             _UNDISTORT_EPS,
         )
-        xy = cv2.undistortPointsIter(
+        xy = cv2.undistortPointsIter(  # type: ignore[call-overload]
             target.reshape(-1, 1, 2), self.K, self.D, None, None, criteria
         ).reshape(-1, 2)
         xy = self._polish(xy, target)

@@ -188,7 +188,7 @@ def caliscope_rig(path: str | os.PathLike[str], cameras: Sequence[int] | None = 
                 f"camera {cam.cam_id} has no extrinsics (rotation, translation)", path=path
             )
     R_a, t_a = chosen[0].rotation, chosen[0].translation
-    rotations = np.stack([cam.rotation @ R_a.T for cam in chosen])  # R_ab = R_b R_a^T
+    rotations = np.stack([cam.rotation @ R_a.T for cam in chosen])  # R_ab = R_b R_a^T  # type: ignore[union-attr]
     translations = np.stack(
         [cam.translation - R_ab @ t_a for cam, R_ab in zip(chosen, rotations)]
     )  # T_ab = t_b - R_ab t_a
@@ -372,7 +372,7 @@ def import_caliscope(
             writer.write(k, (left, right), float(times[k]))
             written += 1
         for stream in streams:
-            stream.close()
+            stream.close()  # type: ignore[attr-defined]
     return ImportResult(Path(out_dir), (cams[0], cams[1]), written, common[:written], fps)
 
 

@@ -200,7 +200,7 @@ def open_capture(
         calibration's; one line naming the device.
     """
     label = _describe(device, position)
-    if _is_file(device) and not Path(device).is_file():
+    if _is_file(device) and not Path(device).is_file():  # type: ignore[arg-type]
         raise DataError(f"{label}: video file not found")
     with _quiet_opencv():
         capture = cv2.VideoCapture(device)
@@ -216,7 +216,7 @@ def open_capture(
                 if len(fourcc) != 4:
                     capture.release()
                     raise ConfigError(f"source.fourcc: {fourcc!r} must be four characters")
-                capture.set(cv2.CAP_PROP_FOURCC, cv2.VideoWriter_fourcc(*fourcc))
+                capture.set(cv2.CAP_PROP_FOURCC, cv2.VideoWriter_fourcc(*fourcc))  # type: ignore[attr-defined]
             capture.set(cv2.CAP_PROP_FRAME_WIDTH, width)
             capture.set(cv2.CAP_PROP_FRAME_HEIGHT, height)
             if fps:
@@ -614,7 +614,7 @@ def open_camera_source(
     cameras = list(params.cameras) if params.cameras is not None else None
     rig = load_rig(calibration, cameras)
     devices = [normalise_device(d) for d in params.devices]
-    devices = [str(resolve(d)) if _is_file(d) else d for d in devices]
+    devices = [str(resolve(d)) if _is_file(d) else d for d in devices]  # type: ignore[arg-type]
     return CameraSource(
         devices,
         rig,

@@ -136,7 +136,7 @@ class RecordingSource:
                     writer = self._writer()
                     start = frame.timestamp
                 with sigint_deferred():
-                    writer.write(writer.n_frames, frame.images, frame.timestamp - start)
+                    writer.write(writer.n_frames, frame.images, frame.timestamp - start)  # type: ignore[arg-type]
                 self.recorded_frames += 1
                 yield frame
         finally:

@@ -390,7 +390,7 @@ class SequenceFolder:
                 yield Frame(index, float(self.timestamps[index]), tuple(images))
         finally:
             for reader in readers:
-                reader.close()
+                reader.close()  # type: ignore[attr-defined]
 
     def _usable(self, image: np.ndarray | None, where: str, camera: Camera) -> np.ndarray | None:
         if image is None:

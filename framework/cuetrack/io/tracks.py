@@ -89,7 +89,7 @@ class TracksWriter:
         cells = [str(int(frame_index)), *(format_number(v) for v in numbers)]
         cells += [str(estimate.state), format_number(estimate.n_eff)]
         cells += [format_number(estimate.extra.get(c, math.nan)) for c in self.extra_columns]
-        self._writer.writerow(cells)  # type: ignore[union-attr]
+        self._writer.writerow(cells)
         self._handle.flush()  # type: ignore[union-attr]
         self.n_rows += 1
 

@@ -157,7 +157,7 @@ class PluginHost:
             except Exception as exc:  # a broken third-party plugin is named and left out
                 self._fail(ep.name, ep.value, "import", exc)
                 continue
-            dist = ep.dist.name if getattr(ep, "dist", None) is not None else ""
+            dist = ep.dist.name if ep.dist is not None else ""
             self._register(ep.name, plugin, distribution=dist, value=ep.value)
 
     def _register(self, name: str, plugin: Any, distribution: str, value: str) -> None:

@@ -40,7 +40,7 @@ class NoParams:
     """Schema of a component without parameters."""
 
 
-C = TypeVar("C")
+C = TypeVar("C", contravariant=True)
 
 # ``factory(params, context) -> component`` per kind; params is an instance of the schema.
 CueFactory: TypeAlias = "Callable[[Any, BuildContext], Cue]"
@@ -54,7 +54,7 @@ CalibrationLoaderFactory: TypeAlias = "Callable[[Any, BuildContext], Calibration
 _REFERENCE = re.compile(r"^[A-Za-z_][\w.]*:[A-Za-z_][\w.]*$")
 
 
-class _Register(Protocol[C]):
+class _Register(Protocol[C]):  # C: what the factory builds
     """The ``register`` callable a hook receives (one per component kind)."""
 
     def __call__(
@@ -143,7 +143,7 @@ class ComponentSpec:
                 f"plugin '{self.provider}': {self.kind} '{self.name}': factory '{self.target}' "
                 f"is not callable"
             )
-        return obj  # type: ignore[no-any-return]
+        return obj
 
     def build(self, params: Any, context: BuildContext) -> Any:
         """The component: ``factory(params, context)``."""

@@ -135,7 +135,7 @@ def to_simulate_config(node: Any) -> SimulateConfig:
     else:
         try:
             merged = OmegaConf.merge(OmegaConf.structured(SimulateConfig), node)
-            cfg = OmegaConf.to_object(merged)
+            cfg = OmegaConf.to_object(merged)  # type: ignore[assignment]
         except OmegaConfBaseException as exc:
             raise ConfigError(f"config: {hydra_error_line(exc)}") from None
     validate(cfg)
@@ -247,11 +247,11 @@ def validate(cfg: SimulateConfig) -> None:
         parse_colour(obj.colour2, f"{where}.colour2")
         _check(obj.period > 0, f"{where}.period", "must be positive")
         _check_keyframes(obj.keyframes, f"{where}.keyframes")
-    for i, key in enumerate(sc.lighting.keys):
+    for i, key in enumerate(sc.lighting.keys):  # type: ignore[assignment]
         where = f"scenario.lighting.keys[{i}]"
-        _check(key.gain >= 0, f"{where}.gain", "must be >= 0")
+        _check(key.gain >= 0, f"{where}.gain", "must be >= 0")  # type: ignore[attr-defined]
         _check(
-            len(key.cast) == 3 and all(c >= 0 for c in key.cast),
+            len(key.cast) == 3 and all(c >= 0 for c in key.cast),  # type: ignore[attr-defined]
             f"{where}.cast",
             "needs 3 values >= 0",
         )

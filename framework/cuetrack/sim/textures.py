@@ -113,7 +113,7 @@ def wood(
     offset = noise.cell(row, row + 3) * 9.0
     grain = noise.fbm((u / plank) * 2.0, (v + offset) * 1.5, 3)
     rings = 0.5 + 0.5 * np.sin((grain * 12.0 + u * 40.0).astype(np.float32))
-    colour = mix(light, dark, 0.6 * rings + 0.25 * noise.cell(row, 11))
+    colour = mix(light, dark, 0.6 * rings + 0.25 * noise.cell(row, 11))  # type: ignore[arg-type]
     seam = np.minimum(u / plank - row, 1 - (u / plank - row)) < 0.03
     colour[seam] *= 0.55
     return colour

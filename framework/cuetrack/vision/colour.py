@@ -168,7 +168,7 @@ def hsv_to_bins(
     codes = cv2.LUT(hsv, lut)
     # uint16 input keeps cv2.transform's output in uint16 (keys < 65536; exact small integers).
     keys = cv2.transform(codes.astype(np.uint16), weights)
-    return np.take(_key_table_as(binning, np.dtype(dtype)), keys.reshape(hsv.shape[:2]))
+    return np.take(_key_table_as(binning, np.dtype(dtype)), keys.reshape(hsv.shape[:2]))  # type: ignore[arg-type]
 
 
 def hsv_bin_image(

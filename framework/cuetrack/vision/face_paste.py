@@ -150,7 +150,7 @@ def textured_background(
     (height, width, 3) uint8 BGR
     """
     noise = rng.normal(0.0, 1.0, (height // 8 + 1, width // 8 + 1, 3)).astype(np.float32)
-    noise = cv2.resize(noise, (width, height), interpolation=cv2.INTER_CUBIC)
+    noise = cv2.resize(noise, (width, height), interpolation=cv2.INTER_CUBIC)  # type: ignore[assignment]
     # One common brightness pattern keeps the hue near the base colour (no skin-coloured blobs).
     shade = 25.0 * noise[..., :1] + 4.0 * noise
     image = np.asarray(base_bgr, dtype=np.float32)[None, None, :] + shade

@@ -367,14 +367,14 @@ class FaceSearch:
         return [
             None
             if image is None
-            else frame.cache.get((*key, cam), lambda cam=cam, image=image: compute(cam, image))
+            else frame.cache.get((*key, cam), lambda cam=cam, image=image: compute(cam, image))  # type: ignore[misc]
             for cam, image in enumerate(frame.images)
         ]
 
     def _skin_mask(self, frame: Frame, cam: int, image: np.ndarray, skin_model: Any) -> np.ndarray:
         """``(H, W) bool`` skin map; shares the skin cue's per-frame probability image when it can."""
         if hasattr(skin_model, "probability_image_hsv"):
-            return frame_skin_probability(frame, cam, skin_model) >= self.config.skin_threshold
+            return frame_skin_probability(frame, cam, skin_model) >= self.config.skin_threshold  # type: ignore[operator, return-value]
         return skin_model.skin_mask(image, threshold=self.config.skin_threshold)
 
     def boxes(self, frame: Frame) -> list[np.ndarray | None]:

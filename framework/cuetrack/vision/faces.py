@@ -80,7 +80,7 @@ def merge_duplicates(boxes: np.ndarray, iou: float = DUPLICATE_IOU) -> np.ndarra
             i = stack.pop()
             for j in np.flatnonzero(overlap[i] & (label < 0)):
                 label[j] = start
-                stack.append(j)
+                stack.append(int(j))
     merged = np.array([boxes[label == g].mean(axis=0) for g in np.unique(label)])
     merged = merged[np.argsort(-(merged[:, 2] * merged[:, 3]), kind="stable")]
     return np.round(merged).astype(np.int32)

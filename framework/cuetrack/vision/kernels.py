@@ -16,7 +16,7 @@ stereo cue's ``cuetrack_plugins.stereo.kernels``, the outline cue's
     def _loop_py(a, out):          # plain loops over arrays, numba's subset of Python
         ...
 
-    _loop_nb = compile_loop(_loop_py)   # None without numba
+    _loop_nb = compile_loop(_loop_py)   # the Python loop itself without numba
 
     def loop(a):
         out = np.empty(...)
@@ -44,7 +44,7 @@ try:  # pragma: no cover - depends on the environment
 
     HAVE_NUMBA = True
 except ImportError:  # pragma: no cover
-    numba = None
+    numba = None  # type: ignore[assignment]
     HAVE_NUMBA = False
 
 ENABLED = HAVE_NUMBA
@@ -56,14 +56,15 @@ def enabled() -> bool:
     return ENABLED and HAVE_NUMBA
 
 
-def compile_loop(fn: Callable[..., None]) -> Callable[..., None] | None:
-    """``fn`` compiled by numba (``njit``, cached on disk, releasing the GIL), or None without numba.
+def compile_loop(fn: Callable[..., None]) -> Callable[..., None]:
+    """``fn`` compiled by numba (``njit``, cached on disk, releasing the GIL); ``fn`` without numba.
 
     ``fn`` is a loop in numba's subset of Python that writes its results into arrays it is given;
-    call the compiled version only when :func:`enabled`, else run the numpy twin.
+    call the compiled version only when :func:`enabled` (without numba it would be the slow
+    Python loop itself), else run the numpy twin.
     """
     if not HAVE_NUMBA:
-        return None
+        return fn
     compiled: Callable[..., None] = numba.njit(cache=True, nogil=True)(fn)
     return compiled
 
@@ -170,7 +171,8 @@ def grid_coords(
         n_inside = np.empty(n, np.int64)
         box = np.empty(4, np.int64)
         _grid_coords_nb(cu, cv, hh, offsets, height, width, rows, cols, n_inside, box)
-        return rows, cols, n_inside, (None if box[1] <= box[0] else tuple(int(v) for v in box))
+        y0, y1, x0, x1 = (int(v) for v in box)
+        return rows, cols, n_inside, (None if y1 <= y0 else (y0, y1, x0, x1))
     colf = np.floor(cu[:, None] + hh[:, None] * offsets[None, :] + 0.5)
     rowf = np.floor(cv[:, None] + hh[:, None] * offsets[None, :] + 0.5)
     cols = np.clip(colf, -1, width).astype(np.int32)  # -1 and width: the border
@@ -182,8 +184,13 @@ def grid_coords(
     if not np.any(counted):
         return rows, cols, n_inside, None
     rows_in, cols_in = rows[counted][row_in[counted]], cols[counted][col_in[counted]]
-    box = (int(rows_in.min()), int(rows_in.max()) + 1, int(cols_in.min()), int(cols_in.max()) + 1)
-    return rows, cols, n_inside, box
+    bounds = (
+        int(rows_in.min()),
+        int(rows_in.max()) + 1,
+        int(cols_in.min()),
+        int(cols_in.max()) + 1,
+    )
+    return rows, cols, n_inside, bounds
 
 
 def _grid_bc_py(buffer, padded_width, rows, cols, n_inside, sqrt_q, out):

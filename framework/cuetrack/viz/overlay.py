@@ -322,7 +322,7 @@ def render_overlay_video(
     track = tracks if isinstance(tracks, TrackTable) else TrackTable.read(tracks)
     renderer = OverlayRenderer(source.rig, track, getattr(source, "groundtruth", None))
     fps = float(getattr(source, "fps", 15.0) or 15.0)
-    writer = cv2.VideoWriter(str(out), cv2.VideoWriter_fourcc(*"mp4v"), fps, renderer.size)
+    writer = cv2.VideoWriter(str(out), cv2.VideoWriter_fourcc(*"mp4v"), fps, renderer.size)  # type: ignore[attr-defined]
     if not writer.isOpened():
         raise DataError("cannot be opened for writing as an mp4v video", path=out)
     total = len(source) if hasattr(source, "__len__") else None

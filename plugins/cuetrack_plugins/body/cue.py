@@ -82,7 +82,7 @@ class BodyHistogramCue:
 
     # -- pieces --------------------------------------------------------------------------------
 
-    def log_likelihood_of_distance(self, distance: np.ndarray) -> np.ndarray:
+    def log_likelihood_of_distance(self, distance: np.ndarray | np.float64) -> np.ndarray:
         """Eq. 18: ``log N(D; 0, sigma^2)``."""
         return -np.square(distance) / (2.0 * self.sigma2) + self._log_norm
 

@@ -123,7 +123,7 @@ class FaceDetectionInitialiser:
         them: the particle filter uses them to re-acquire a lost person (``tracker.reacquire``).
         """
         boxes = [
-            None if b is None else inside_border(b, image.shape[1], image.shape[0])
+            None if b is None else inside_border(b, image.shape[1], image.shape[0])  # type: ignore[union-attr]
             for b, image in zip(self.search.skin_boxes(frame), frame.images)
         ]
         matches = match_candidates(self.rig, boxes, self.search.config, limit)

@@ -182,7 +182,7 @@ class HeadOutlineCue:
         hi = np.ceil(np.max(uv0[ok] + reach[ok, None], axis=0)).astype(int) + 2
         gradient = frame.cache.get(
             ("outline_gradient", cam, self.params.blur_sigma_px),
-            lambda: GradientCache(image, self.params.blur_sigma_px),
+            lambda: GradientCache(image, self.params.blur_sigma_px),  # type: ignore[arg-type]
         )
         gx, gy, origin = gradient.covering(int(lo[1]), int(hi[1]), int(lo[0]), int(hi[0]))
         sums = kernels.outline_sums(uv0, down, self.points, self.normals, gx, gy, origin)

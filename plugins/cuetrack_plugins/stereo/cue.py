@@ -92,7 +92,7 @@ class StereoConsistencyCue:
         self.surface = resolve_surface(rig, params.surface, params.sphere_above_deg)
         g = np.linspace(-1.0, 1.0, params.grid)
         gx, gy = np.meshgrid(g, g)
-        gx, gy = gx.ravel(), gy.ravel()
+        gx, gy = gx.ravel(), gy.ravel()  # type: ignore[assignment]
         zeros = np.zeros_like(gx)
         if self.surface == "sphere":
             # The camera-facing half of the head's sphere: the grid points inside the head's
@@ -197,12 +197,11 @@ class StereoConsistencyCue:
         total = np.zeros(n)
         p = self.params
         for a, b in self.pairs:
-            if cams[a] is None or cams[b] is None:
+            view_a, view_b = cams[a], cams[b]
+            if view_a is None or view_b is None:
                 total += p.sharpness * (p.unseen_ncc - 1.0)
                 continue
-            stacked = kernels.pair_ncc(
-                cams[a], cams[b], self.offsets, self.patch_slices, p.min_valid
-            )
+            stacked = kernels.pair_ncc(view_a, view_b, self.offsets, self.patch_slices, p.min_valid)
             counted = np.isfinite(stacked)  # (patches, N), NaN where not comparable
             n_counted = counted.sum(axis=0)
             mean = np.where(counted, stacked, 0.0).sum(axis=0) / np.maximum(n_counted, 1)
