@@ -4,9 +4,10 @@
     python docs/gen_reference.py --check    # exit 1 if the checked-in page is out of date
 
 Values come from Hydra composing each command's config exactly as the command does (the YAML in
-``conf/`` over the dataclass schemas the plugins register); descriptions come from the schemas'
-docstrings (numpy ``Attributes`` sections and attribute docstrings). Only cuetrack's own plugins
-are loaded, so the page does not depend on which third-party plugins are installed.
+``conf/`` over the dataclass schemas the plugins register); descriptions come from the schemas
+(numpy ``Attributes`` sections, attribute docstrings, ``field(metadata={"doc": ...})``). Only
+cuetrack's own plugins are loaded, so the page does not depend on which third-party plugins are
+installed.
 tests/docs/test_config_reference.py checks that the page matches.
 """
 
@@ -44,6 +45,17 @@ ENVIRONMENT = [
         "where rendered simulator scenes are cached (keyed by their config's hash)",
     ),
     (
+        "CUETRACK_DISABLE_PLUGINS",
+        "(none)",
+        "comma-separated entry-point names of plugins not to load (`cuetrack-plugins` lists them "
+        "as disabled); with `plugins.disable=[...]` they add up; `core` cannot be disabled",
+    ),
+    (
+        "CUETRACK_NUMBA",
+        "`1`",
+        "`0`: run the numpy twins of the compiled loops even where numba is installed",
+    ),
+    (
         "CUETRACK_REAL_SEQUENCE",
         "`$CUETRACK_RUNS_DIR/data/caliscope_01`",
         "the real recording of `experiment=paper` (its jobs are skipped when it is absent)",
@@ -56,8 +68,10 @@ ENVIRONMENT = [
 
 ABBREVIATIONS = ("Eq.", "Eqs.", "e.g.", "i.e.", "Sec.", "etc.", "vs.")
 
-# Fields whose schema has no docstring for them (cuetrack's code is not changed for the page).
-FALLBACK = {
+# Descriptions live in the schemas (numpy ``Attributes`` sections, attribute docstrings or
+# ``field(metadata={"doc": ...})``). The particle filter's own schemas are being restructured on
+# another branch (#20's SIR/supervision split), which moves these into them; until then:
+PENDING_IN_SCHEMA = {
     ("ParticleFilterParams", "n_particles"): "Particles (the paper: 400).",
     (
         "ParticleFilterParams",
@@ -76,34 +90,6 @@ FALLBACK = {
         "cues",
     ): "Registered cues; their log likelihoods add up (Eqs. 11, 19); parameters `cue_params.<name>`.",
     ("ConstantVelocityParams", "jump_scale"): "Noise factor of those particles.",
-    ("NoiseConfig", "std"): "Sensor noise, grey levels (Gaussian standard deviation).",
-    ("NoiseConfig", "blur"): "Optical blur, Gaussian sigma in pixels.",
-    ("NoiseConfig", "right_gain"): "The right camera's colour response (RGB multipliers).",
-    ("ShirtConfig", "pattern"): "`plain`, `stripes`, `checks` or `noise`.",
-    ("ShirtConfig", "colour"): "`#rrggbb` colour of the pattern.",
-    ("ShirtConfig", "colour2"): "`#rrggbb` second colour of the pattern.",
-    ("ShirtConfig", "period"): "Metres per stripe / check pair.",
-    ("ObjectConfig", "period"): "Metres per stripe / check pair of the texture.",
-    ("RoomConfig", "width"): "Room width, metres.",
-    ("RoomConfig", "depth"): "Room depth, metres.",
-    ("RoomConfig", "height"): "Room height, metres.",
-    ("RoomConfig", "back"): "The cameras stand this many metres in front of the back wall.",
-    ("RoomConfig", "floor"): "Floor texture.",
-    ("RoomConfig", "walls"): "Wall texture.",
-    ("FaultConfig", "camera"): "Index of the faulty camera.",
-    ("FaultConfig", "kind"): "`black`, `frozen` or `missing`.",
-    ("FaultConfig", "t0"): "Start of the fault, seconds.",
-    ("FaultConfig", "t1"): "End of the fault, seconds.",
-    ("LightKey", "t"): "Seconds from the start of the scene.",
-    ("LightKey", "gain"): "Overall illumination gain.",
-    ("LightKey", "cast"): "RGB colour-cast multipliers.",
-    ("ScenarioConfig", "name"): "Name of the scene (shown in reports).",
-    ("ScenarioConfig", "description"): "One line describing the scene.",
-    ("SimulateConfig", "fps"): "Frame rate of the rendered scene.",
-    (
-        "SequenceSourceConfig",
-        "kind",
-    ): "`sequence`: read `sequence=PATH`, else render the built-in scene.",
 }
 
 
@@ -169,6 +155,15 @@ def _attribute_docstrings(cls: type) -> dict[str, str]:
     return out
 
 
+def _metadata_docs(cls: type) -> dict[str, str]:
+    """``name -> description`` from ``field(metadata={"doc": ...})``."""
+    return {
+        f.name: _one_line(str(f.metadata["doc"]))
+        for f in dataclasses.fields(cls)
+        if "doc" in f.metadata
+    }
+
+
 def describe(cls: type | None) -> dict[str, str]:
     """Descriptions of ``cls``'s fields, base classes included (the class's own win)."""
     if cls is None or not dataclasses.is_dataclass(cls):
@@ -178,8 +173,13 @@ def describe(cls: type | None) -> dict[str, str]:
         if dataclasses.is_dataclass(klass):
             out.update(_attributes_section(klass.__doc__ or ""))
             out.update(_attribute_docstrings(klass))
+            out.update(_metadata_docs(klass))
             out.update(
-                {f: d for (c, f), d in FALLBACK.items() if c == klass.__name__ and f not in out}
+                {
+                    f: d
+                    for (c, f), d in PENDING_IN_SCHEMA.items()
+                    if c == klass.__name__ and f not in out
+                }
             )
     return out
 
@@ -293,12 +293,14 @@ def first_comment(group: str, name: str) -> str:
 
 def generate() -> str:
 
+    from cuetrack.cli.schemas import store_command_schemas
     from cuetrack.config.store import store_schemas
     from cuetrack.plugin_host.host import PluginHost
 
     host = PluginHost(allow=own_entry_points())
     try:
         store_schemas(host.registry)
+        store_command_schemas()
         return _generate(host.registry)
     finally:
         # Hydra's ConfigStore is global: give it back the schemas of every installed plugin.

@@ -5,5 +5,3 @@
 defaults:
   - /schema/source/cameras@_here_
   - _self_
-devices: [0, 1]
-realtime: true

@@ -38,3 +38,23 @@ def test_the_page_names_every_key_of_the_particle_filter_and_its_components():
             assert f"| `{f.name}` |" in text, f.name
     for f in fields(ConstantVelocityParams):
         assert f"| `motion_params.constant_velocity.{f.name}` |" in text, f.name
+
+
+def test_every_key_has_its_description_from_the_schema():
+    """Each row of every key table has a meaning, and it comes from the schema, not the page."""
+    text = (DOCS / "reference" / "config.md").read_text(encoding="utf-8")
+    rows = [ln for ln in text.splitlines() if ln.startswith("| `") and ln.count(" | ") >= 3]
+    assert len(rows) > 100
+    blank = [
+        ln.split(" | ")[0] for ln in rows if not ln.rstrip().rstrip("|").strip().split("|")[-1]
+    ]
+    assert blank == [], f"keys without a description in their schema: {blank}"
+
+
+def test_only_the_filters_pending_descriptions_are_outside_their_schemas():
+    """The generator holds no descriptions of its own but the particle filter's, whose schemas
+    are being restructured (#20, core-filter); they move into the schemas there."""
+    generator = load_generator()
+    owners = {cls for cls, _ in generator.PENDING_IN_SCHEMA}
+    assert owners <= {"ParticleFilterParams", "ConstantVelocityParams"}, owners
+    assert not hasattr(generator, "FALLBACK")

@@ -20,7 +20,13 @@ from hydra.core.config_store import ConfigStore
 
 @dataclass
 class SequenceSourceConfig:
-    """``source=sequence`` (the default): the folder ``sequence=PATH``, else the built-in scene."""
+    """``source=sequence`` (the default): the folder ``sequence=PATH``, else the built-in scene.
+
+    Attributes
+    ----------
+    kind : str
+        `sequence`: read `sequence=PATH`, else render the built-in scene.
+    """
 
     kind: str = "sequence"
 

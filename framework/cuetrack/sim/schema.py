@@ -48,7 +48,19 @@ class Keyframe:
 
 @dataclass
 class ShirtConfig:
-    """Torso and sleeve surface. ``pattern``: plain | stripes | checks | noise."""
+    """Torso and sleeve surface.
+
+    Attributes
+    ----------
+    pattern : str
+        `plain`, `stripes`, `checks` or `noise`.
+    colour : str
+        `#rrggbb` colour of the pattern.
+    colour2 : str
+        `#rrggbb` second colour of the pattern.
+    period : float
+        Metres per stripe / check pair.
+    """
 
     pattern: str = "stripes"
     colour: str = "#2a5cb0"
@@ -100,6 +112,8 @@ class ObjectConfig:
         plain | stripes | checks | noise | wood | face (``face``: the face photograph).
     colour, colour2 : str
         ``#rrggbb``.
+    period : float
+        Metres per stripe / check pair of the texture.
     keyframes : list of Keyframe
         Centre and yaw over time; one keyframe is a static object.
     """
@@ -115,7 +129,17 @@ class ObjectConfig:
 
 @dataclass
 class LightKey:
-    """Scene illumination at time ``t``: overall ``gain`` and an RGB colour ``cast``."""
+    """Scene illumination at time ``t``: overall ``gain`` and an RGB colour ``cast``.
+
+    Attributes
+    ----------
+    t : float
+        Seconds from the start of the scene.
+    gain : float
+        Overall illumination gain.
+    cast : list of float
+        RGB colour-cast multipliers.
+    """
 
     t: float = 0.0
     gain: float = 1.0
@@ -151,6 +175,17 @@ class FaultConfig:
 
     ``kind``: ``black`` (all-zero image), ``frozen`` (repeats the last image before ``t0``),
     ``missing`` (no image: ``None`` in the Python source; an unreadable zero-byte file in a folder).
+
+    Attributes
+    ----------
+    camera : int
+        Index of the faulty camera.
+    kind : str
+        `black`, `frozen` or `missing`.
+    t0 : float
+        Start of the fault, seconds.
+    t1 : float
+        End of the fault, seconds.
     """
 
     camera: int = 0
@@ -161,7 +196,23 @@ class FaultConfig:
 
 @dataclass
 class RoomConfig:
-    """An axis-aligned room (metres); the cameras stand ``back`` metres in front of its back wall."""
+    """An axis-aligned room (metres); the cameras stand ``back`` metres in front of its back wall.
+
+    Attributes
+    ----------
+    width : float
+        Room width, metres.
+    depth : float
+        Room depth, metres.
+    height : float
+        Room height, metres.
+    back : float
+        The cameras stand this many metres in front of the back wall.
+    floor : str
+        Floor texture.
+    walls : str
+        Wall texture.
+    """
 
     width: float = 7.0
     depth: float = 7.5
@@ -177,7 +228,10 @@ class ScenarioConfig:
 
     Attributes
     ----------
-    name, description : str
+    name : str
+        Name of the scene (shown in reports).
+    description : str
+        One line describing the scene.
     duration : float
         Seconds; the default number of frames is ``round(duration * fps)``.
     interpolation : str
@@ -251,8 +305,17 @@ class CameraConfig:
 
 @dataclass
 class NoiseConfig:
-    """Sensor model: Gaussian noise ``std`` (grey levels), optical ``blur`` (Gaussian sigma, px),
-    and the right camera's colour response ``right_gain`` (RGB multipliers)."""
+    """Sensor model.
+
+    Attributes
+    ----------
+    std : float
+        Sensor noise, grey levels (Gaussian standard deviation).
+    blur : float
+        Optical blur, Gaussian sigma in pixels.
+    right_gain : list of float
+        The right camera's colour response (RGB multipliers).
+    """
 
     std: float = 2.0
     blur: float = 0.6
@@ -270,6 +333,7 @@ class SimulateConfig:
     n_frames : int or None
         None: ``round(scenario.duration * fps)``.
     fps : float
+        Frame rate of the rendered scene (the paper's cameras ran at 15 fps).
     width, height : int
         Image size, pixels.
     camera : CameraConfig
