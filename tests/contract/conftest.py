@@ -184,3 +184,16 @@ def simulator_scene() -> Scene:
 def scene(request) -> Scene:
     """The scene every contract test runs on: the ray-cast person above, and the simulator's."""
     return raycast_scene() if request.param == "raycast" else simulator_scene()
+
+
+@pytest.fixture(scope="session")
+def facing_scene() -> Scene:
+    """The simulator's ``walk`` at 640 x 480, first frame: a person facing the cameras at 2.5 m
+    (faces big enough for a face detector, unlike the 320 x 240 scenes)."""
+    try:
+        from cuetrack.sim import SimulatedSource
+    except ImportError as exc:
+        pytest.skip(f"cuetrack.sim.SimulatedSource is not available: {exc}")
+    source = SimulatedSource("walk", seed=0, n_frames=1)
+    truth = np.asarray(source.truth_at(0), dtype=np.float64)
+    return Scene(source.rig, tuple(source.frame(0).images), truth[:3], float(truth[3]))
