@@ -3,7 +3,7 @@
 Nothing loads at import time; a command creates one host and asks it for the registry.
 
 A plugin that fails to import, or whose register hook raises, is left out with a one-line
-warning naming it (``plugin 'x' (pkg.mod) failed to load, left out: ...``); every other plugin
+warning naming it (``plugin 'x' (pkg.mod) failed to import, left out: ...``); every other plugin
 and command still runs, and ``cuetrack-plugins`` lists it as failed. Plugins are disabled by
 entry-point name with the environment variable ``CUETRACK_DISABLE_PLUGINS=name1,name2`` or, on
 every Hydra command, ``plugins.disable=[name1,name2]``; the core plugin cannot be disabled.

@@ -245,8 +245,10 @@ class ScenarioConfig:
     people : list of PersonConfig
         Other people (distractors, occluders).
     objects : list of ObjectConfig
+        Rigid objects in the room: occluders, skin-coloured distractors, face posters.
     lighting : LightingConfig
     faults : list of FaultConfig
+        Camera faults over time (black, frozen or missing images).
     room : RoomConfig
     """
 
