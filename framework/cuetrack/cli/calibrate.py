@@ -48,8 +48,9 @@ def check_known_keys(cfg: Any) -> None:
     from dataclasses import fields
 
     from cuetrack.calib.config import CalibrateConfig, ChessboardConfig
+    from cuetrack.cli.schemas import with_plugins
 
-    known = {f.name for f in fields(CalibrateConfig)}
+    known = {f.name for f in fields(with_plugins(CalibrateConfig))}  # as stored: with `plugins`
     known_board = {f.name for f in fields(ChessboardConfig)}
     extra = sorted(set(cfg.keys()) - known)
     extra += sorted(f"board.{k}" for k in set(cfg.board.keys()) - known_board)
