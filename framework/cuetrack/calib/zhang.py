@@ -215,7 +215,7 @@ def calibrate_stereo(
                     f"but the {side} views are {width}x{height}"
                 )
         K1, D1, K2, D2 = intrinsics[0].K, intrinsics[0].D, intrinsics[1].K, intrinsics[1].D
-    result = cv2.stereoCalibrateExtended(
+    result = cv2.stereoCalibrateExtended(  # type: ignore[call-overload]
         objects, left_corners, right_corners, K1, D1, K2, D2, size, None, None,
         flags=cv2.CALIB_FIX_INTRINSIC, criteria=STEREO_CRITERIA,
     )  # fmt: skip

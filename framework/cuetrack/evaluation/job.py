@@ -165,7 +165,7 @@ def run_eval_job(
 
 
 def _run(cfg: Any, run_dir: Path, overrides: list[str], ids: dict[str, Any]) -> dict[str, Any]:
-    from cuetrack.cli.track import build_tracker_for
+    from cuetrack.config.compose import build_tracker_for
     from cuetrack.evaluation.run_metrics import truth_track
     from cuetrack.evaluation.selection import build_metrics, run_metrics
     from cuetrack.evaluation.track_quality import (
@@ -221,7 +221,7 @@ def _run(cfg: Any, run_dir: Path, overrides: list[str], ids: dict[str, Any]) -> 
         )
     bar.close()
 
-    values: dict[str, Any] = dict(ident)
+    values: dict[str, Any] = dict(ident)  # type: ignore[no-redef]
     truth = source.groundtruth
     values["has_groundtruth"] = truth is not None
     aligned = None

@@ -25,7 +25,13 @@ DEFAULT_BUFFER_FRAMES = 5
 
 @dataclass
 class SequenceSourceConfig:
-    """``source=sequence`` (the default): the folder ``sequence=PATH``, else the built-in scene."""
+    """``source=sequence`` (the default): the folder ``sequence=PATH``, else the built-in scene.
+
+    Attributes
+    ----------
+    kind : str
+        `sequence`: read `sequence=PATH`, else render the built-in scene.
+    """
 
     kind: str = "sequence"
 
