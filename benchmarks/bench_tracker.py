@@ -50,7 +50,7 @@ import numpy as np  # noqa: E402
 
 from cuetrack.cli.common import prepare_plugins  # noqa: E402
 from cuetrack.config.build import BuildContext  # noqa: E402
-from cuetrack.filtering import particle_filter as pf_module  # noqa: E402
+from cuetrack.filtering import sir as sir_module  # noqa: E402
 from cuetrack.interfaces import Frame  # noqa: E402
 from cuetrack.sim import SimulatedSource  # noqa: E402
 from cuetrack.vision import kernels  # noqa: E402
@@ -176,7 +176,7 @@ def started_tracker(host, source, frames, n_particles):
 def instrument(tracker, clock: StageClock):
     """Wrap the tracker's stages with the clock; returns a function that undoes it."""
     undo = []
-    motion = tracker.motion
+    motion = tracker.core.motion
     original_propagate = motion.propagate
     motion.propagate = clock.wrap("motion", original_propagate)
     undo.append(lambda: setattr(motion, "propagate", original_propagate))
@@ -184,12 +184,13 @@ def instrument(tracker, clock: StageClock):
         original = cue.log_likelihood
         cue.log_likelihood = clock.wrap(cue.name, original)
         undo.append(lambda cue=cue, original=original: setattr(cue, "log_likelihood", original))
-    original_resampler = tracker.resampler
-    tracker.resampler = clock.wrap("resample", original_resampler)
-    undo.append(lambda: setattr(tracker, "resampler", original_resampler))
-    original_project = pf_module.project_particles
-    pf_module.project_particles = clock.wrap("project", original_project)
-    undo.append(lambda: setattr(pf_module, "project_particles", original_project))
+    core = tracker.core  # the SIR steps: resampling and every projection of particles
+    original_resampler = core.resampler
+    core.resampler = clock.wrap("resample", original_resampler)
+    undo.append(lambda: setattr(core, "resampler", original_resampler))
+    original_project = sir_module.project_particles
+    sir_module.project_particles = clock.wrap("project", original_project)
+    undo.append(lambda: setattr(sir_module, "project_particles", original_project))
     original_fill = LazyImage._fill
     LazyImage._fill = clock.wrap("colour", original_fill)
     undo.append(lambda: setattr(LazyImage, "_fill", original_fill))
@@ -242,7 +243,7 @@ def bench_reference(host, source, frames, n_particles: int, n_frames: int) -> di
         tracker.step(fresh(frame))  # move the cloud on as tracking does
         if tracker.states is None:
             break
-        views = pf_module.project_particles(tracker.rig, tracker.states, frame)
+        views = sir_module.project_particles(tracker.rig, tracker.states, frame)
         f = fresh(frame)
         t0 = time.process_time()
         got = cues["skin"].log_likelihood(views, f) + cues["body"].log_likelihood(views, f)
@@ -369,7 +370,7 @@ def main(argv: list[str] | None = None) -> None:
     if args.cues:
         TRACKER_OVERRIDES["cues"] = args.cues.split(",")
     if args.refine_cues is not None:
-        TRACKER_OVERRIDES["refine_cues"] = [c for c in args.refine_cues.split(",") if c]
+        TRACKER_OVERRIDES["refine"] = {"cues": [c for c in args.refine_cues.split(",") if c]}
     particles = [
         int(v)
         for v in (args.particles or ("100,400,1600" if quick else "100,400,1600,6400")).split(",")

@@ -145,11 +145,13 @@ class Cue(Protocol):
         ...
 
 
+@runtime_checkable
 class AdaptiveCue(Cue, Protocol):
     """A cue that updates its reference after each step (optional; e.g. Nummiaro's target update).
 
-    The particle filter calls ``end_step`` when the cue has it, with the views of the single
-    estimated state (``N = 1``) and the step's normalised weights' effective sample size.
+    The particle filter calls ``end_step`` on every cue that is an ``AdaptiveCue``
+    (``isinstance(cue, AdaptiveCue)``) after each step that was not low in evidence, with the
+    views of the single estimated state (``N = 1``) and the step's :class:`Estimate`.
     """
 
     def end_step(self, frame: Frame, estimate_views: ParticleViews, estimate: Estimate) -> None: ...
@@ -186,9 +188,7 @@ class Initialisation:
 class Initialiser(Protocol):
     """Finds the person and draws the starting particle set (paper Sec. 6).
 
-    Optional: ``candidates(frame, n_particles, rng, limit) -> list[Initialisation]``, unconfirmed
-    hypotheses (best first) that a tracker may score with its cues to re-acquire a lost person
-    when ``initialise`` finds nothing (see ``tracker.reacquire``).
+    Optional: ``candidates`` (see :class:`CandidateInitialiser`).
     """
 
     def initialise(
@@ -238,3 +238,37 @@ class Metric(Protocol):
         ...
 
     def result(self) -> dict[str, float]: ...
+
+
+# --- Optional capabilities (core-filter, #20) ----------------------------------------------------
+# A component has one of these when ``isinstance(component, Protocol)`` holds; the particle filter
+# and the contract tests ask that way, not by ``hasattr``.
+
+
+@runtime_checkable
+class CandidateInitialiser(Initialiser, Protocol):
+    """An initialiser that also offers unconfirmed hypotheses (optional).
+
+    A tracker may score them with its cues to re-acquire a lost person when ``initialise``
+    finds nothing (the particle filter's ``tracker.reacquire``).
+    """
+
+    def candidates(
+        self, frame: Frame, n_particles: int, rng: np.random.Generator, limit: int = 4
+    ) -> list[Initialisation]:
+        """At most ``limit`` starting clouds, best first (possibly none)."""
+        ...
+
+
+@runtime_checkable
+class HeadLocalisingCue(Cue, Protocol):
+    """A cue that declares it localises the head in the image plane (optional).
+
+    ``localises_head = True`` opts a cue in to the contract test that it scores the true head
+    above a head 0.5 m to the left, right, above and below (``tests/contract``).
+    """
+
+    localises_head: bool
+
+
+# --- end of the optional capabilities ------------------------------------------------------------

@@ -18,7 +18,7 @@ import numpy as np
 import pytest
 
 from cuetrack.config.build import BuildContext, to_params
-from cuetrack.interfaces import Cue
+from cuetrack.interfaces import Cue, HeadLocalisingCue
 from cuetrack.plugin_host.host import default_host
 from cuetrack.state import make_states
 
@@ -27,9 +27,10 @@ CUE_NAMES = REGISTRY.names("cue")
 
 # Cues expected to score the true head above a head 0.5 m away, and in which directions, on the
 # contract scenes. cuetrack's own are listed here; any other cue opts in to the image-plane
-# directions with a class attribute ``localises_head = True`` (as the example plugin's ``edge``
-# does), so a third party needs no change here. Cues not marked (a prior, a cue that needs
-# motion) are not checked for it.
+# directions with a class attribute ``localises_head = True`` (the optional capability
+# :class:`cuetrack.interfaces.HeadLocalisingCue`, as the example plugin's ``edge`` has), so a
+# third party needs no change here. Cues not marked (a prior, a cue that needs motion) are not
+# checked for it.
 IMAGE_PLANE = "image-plane"  # 0.5 m left, right, up and down: the head moves in the images
 DEPTH = "depth"  # 0.5 m nearer and farther: the head moves along the cameras' axes
 LOCALISING_CUES = {
@@ -159,7 +160,9 @@ def test_permutation_equivariant(started, scene, rng):
 
 def test_true_head_beats_a_head_half_a_metre_away(cue_name, started, scene):
     kind = LOCALISING_CUES.get(cue_name) or (
-        IMAGE_PLANE if getattr(started, "localises_head", False) is True else None
+        IMAGE_PLANE
+        if isinstance(started, HeadLocalisingCue) and started.localises_head is True
+        else None
     )
     if kind is None:
         pytest.skip(f"cue '{cue_name}' does not declare localises_head = True")
@@ -171,3 +174,13 @@ def test_true_head_beats_a_head_half_a_metre_away(cue_name, started, scene):
     )
     labels = ["truth", *(str(tuple(float(x) for x in o)) for o in offsets)]
     assert np.all(out[0] > out[1:]), dict(zip(labels, out.round(3)))
+
+
+def test_result_passes_the_particle_filters_run_time_check(started, scene, rng):
+    """The filter checks every result (cuetrack.filtering.cue_contract); a cue must pass it."""
+    from cuetrack.filtering.cue_contract import check_log_likelihood
+
+    frame = scene.frame()
+    views = scene.views(scene.awkward_states(rng, 300), frame)
+    result = started.log_likelihood(views, frame)
+    assert check_log_likelihood(started, result, 300) is result

@@ -27,14 +27,23 @@ def test_checked_in_config_reference_is_the_generated_one():
 
 
 def test_the_page_names_every_key_of_the_particle_filter_and_its_components():
-    from dataclasses import fields
+    from dataclasses import fields, is_dataclass
 
     from cuetrack.filtering.motion import ConstantVelocityParams
-    from cuetrack.filtering.particle_filter import ParticleFilterParams
+    from cuetrack.filtering.settings import ParticleFilterParams
+
+    def keys(schema, prefix=""):
+        for f in fields(schema):
+            default = getattr(schema(), f.name)
+            if is_dataclass(default):  # a settings group: tracker.loss.time_s, ...
+                yield from keys(type(default), f"{prefix}{f.name}.")
+            elif f.name != "_name" and not f.name.endswith("_params"):
+                yield f"{prefix}{f.name}"
 
     text = (DOCS / "reference" / "config.md").read_text(encoding="utf-8")
-    for f in fields(ParticleFilterParams):
-        if f.name != "_name" and not f.name.endswith("_params"):
-            assert f"| `{f.name}` |" in text, f.name
+    names = list(keys(ParticleFilterParams))
+    assert "refine.cues" in names and "loss.time_s" in names
+    for name in names:
+        assert f"| `{name}` |" in text, name
     for f in fields(ConstantVelocityParams):
         assert f"| `motion_params.constant_velocity.{f.name}` |" in text, f.name

@@ -50,8 +50,9 @@ def test_particle_filter_on_walk_is_accurate_and_deterministic(walk):
 def test_stereo_cue_fixes_depth(walk):
     """The stereo cue's own effect: both runs without the outline refinement, which also
     measures depth (an outline fitted in both images fixes the disparity)."""
-    _, with_stereo = _run(walk, "particle_filter", seed=1, refine_cues="[]")
-    _, paper_only = _run(walk, "particle_filter", seed=1, cues="[skin,body]", refine_cues="[]")
+    no_refine = {"refine.cues": "[]"}
+    _, with_stereo = _run(walk, "particle_filter", seed=1, **no_refine)
+    _, paper_only = _run(walk, "particle_filter", seed=1, cues="[skin,body]", **no_refine)
     assert with_stereo["xz_mean_cm"] < 0.5 * paper_only["xz_mean_cm"], (with_stereo, paper_only)
 
 

@@ -22,7 +22,7 @@ from cuetrack.sim import ensure_sequence
 from .conftest import command, environment
 
 FPS = 10.0
-LOSS_TIME_S = 1.5  # the particle filter's default loss_time_s
+LOSS_TIME_S = 1.5  # the particle filter's default loss.time_s
 
 
 @pytest.fixture(scope="module")

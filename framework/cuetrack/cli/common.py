@@ -295,8 +295,9 @@ def check_config(cfg: Any) -> None:
     name = tracker.get("_name")
     if name:
         registry.get("tracker", str(name))
-    for key in ("cues", "refine_cues"):
-        for cue in tracker.get(key, None) or []:
+    refine = tracker.get("refine", None)
+    for cues in (tracker.get("cues", None), refine.get("cues", None) if refine else None):
+        for cue in cues or []:
             registry.get("cue", str(cue))
     for kind in ("motion", "initialiser", "resampler"):
         value = tracker.get(kind, None)

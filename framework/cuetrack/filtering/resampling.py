@@ -213,13 +213,13 @@ def systematic(weights: np.ndarray, rng: np.random.Generator) -> np.ndarray:
 
 def stratified(weights: np.ndarray, rng: np.random.Generator) -> np.ndarray:
     """Stratified resampling (one uniform draw per stratum)."""
-    n = np.asarray(weights).shape[0]
+    n = int(np.asarray(weights).shape[0])
     return stratified_from_uniforms(weights, rng.random(n))
 
 
 def multinomial(weights: np.ndarray, rng: np.random.Generator) -> np.ndarray:
     """Multinomial resampling (``N`` independent draws)."""
-    n = np.asarray(weights).shape[0]
+    n = int(np.asarray(weights).shape[0])
     return multinomial_from_uniforms(weights, rng.random(n))
 
 

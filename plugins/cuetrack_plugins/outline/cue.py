@@ -23,8 +23,8 @@ image) contributes ``-sharpness``, the worst value (see :mod:`cuetrack.vision.cu
 
 The cue is a few pixels wide in each image, far sharper than a predicted cloud: weighed with the
 other cues it leaves almost all weight on one particle and loses fast motion. cuetrack therefore
-uses it as a *refining* cue (``tracker.refine_cues=[outline]``, the default), weighed after the
-others in annealed layers (:meth:`cuetrack.filtering.particle_filter.ParticleFilterTracker._refine`;
+uses it as a *refining* cue (``tracker.refine.cues=[outline]``, the default), weighed after the
+others in annealed layers (:meth:`cuetrack.filtering.sir.SIRCore.refine`;
 measured in docs/explanation/measured-defaults.md, section 9).
 
 The gradient is computed once per camera and frame, over the rectangle the outlines cover

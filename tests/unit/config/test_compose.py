@@ -56,7 +56,7 @@ def test_command_line_validation_gives_one_line(host):
     with pytest.raises(CuetrackError, match="unknown cue 'sknn'"):
         validate_command_line("track", ["tracker.cues=[sknn,body]"])
     with pytest.raises(CuetrackError, match="unknown cue 'outlne'"):
-        validate_command_line("track", ["tracker.refine_cues=[outlne]"])
+        validate_command_line("track", ["tracker.refine.cues=[outlne]"])
     with pytest.raises(CuetrackError, match="trackr"):
         validate_command_line("track", ["-m", "tracker=particle_filter,trackr"])
 

@@ -7,12 +7,23 @@ around the first observation's triangulation.
 
 from __future__ import annotations
 
+import re
+
 import numpy as np
 import pytest
 
 from cuetrack.filtering.motion import ConstantVelocityMotion
 from cuetrack.filtering.particle_filter import ParticleFilterTracker
 from cuetrack.filtering.resampling import RESAMPLERS
+from cuetrack.filtering.settings import (
+    EvidenceSettings,
+    LossSettings,
+    LowEvidenceSettings,
+    ParticleFilterSettings,
+    ReacquireSettings,
+    RefineSettings,
+    VerifySettings,
+)
 from cuetrack.geometry.camera import Camera
 from cuetrack.geometry.rig import Rig
 from cuetrack.interfaces import Estimate, Frame, Initialisation, TargetInfo
@@ -88,15 +99,16 @@ def _run(tracker, rig, t, truth, rng, hidden=()):
     return np.array([e.position for e in estimates]), [e.state for e in estimates]
 
 
-def _tracker(rig, start, seed, resampler="systematic", n=400):
+def _tracker(rig, start, seed, resampler="systematic", n=400, cue=None, initialiser=None, **groups):
+    """``groups``: settings groups of :class:`ParticleFilterSettings` (``loss=LossSettings(...)``)."""
     return ParticleFilterTracker(
         rig=rig,
         motion=ConstantVelocityMotion(0.05, 0.3, 0.0, 0.05, 0.2),
-        cues=[PixelCue({})],
-        initialiser=StartAt(start),
+        cues=[cue if cue is not None else PixelCue({})],
+        initialiser=initialiser if initialiser is not None else StartAt(start),
         resampler=RESAMPLERS[resampler],
         rng=np.random.default_rng(seed),
-        n_particles=n,
+        settings=ParticleFilterSettings(n_particles=n, **groups),
     )
 
 
@@ -125,9 +137,13 @@ def test_predicts_through_a_short_gap_and_is_seed_deterministic(rng):
 def test_loss_after_a_long_bad_stretch_then_detection_again(rng):
     rig = _rig()
     t, truth = _trajectory(80, 10.0)
-    tracker = _tracker(rig, truth[0], 5)
-    tracker.loss_time_s = 1.0
-    tracker.redetect = False
+    tracker = _tracker(
+        rig,
+        truth[0],
+        5,
+        loss=LossSettings(time_s=1.0),
+        low_evidence=LowEvidenceSettings(redetect=False),
+    )
     centres, _, _ = rig.project(truth, np.full(len(truth), 0.1))
     # Frames 20-49: the observation jumps 150 px away (the person is gone, clutter remains).
     observed = {}
@@ -174,10 +190,16 @@ class FindsFrom:
 def test_low_evidence_is_flagged_and_the_detector_restarts_the_track(rng):
     rig = _rig()
     t, truth = _trajectory(80, 10.0)
-    tracker = _tracker(rig, truth[0], 4)
-    tracker.initialiser = FindsFrom(truth, 45)
-    tracker.loss_time_s = 10.0  # not lost: the detector, not the loss timer, ends the bad stretch
-    tracker.loss_drop = 100.0  # this cue is sharp (2 px): its log evidence swings by tens
+    tracker = _tracker(
+        rig,
+        truth[0],
+        4,
+        initialiser=FindsFrom(truth, 45),
+        # not lost: the detector, not the loss timer, ends the bad stretch
+        loss=LossSettings(time_s=10.0),
+        # this cue is sharp (2 px): its log evidence swings by tens
+        evidence=EvidenceSettings(low_drop=100.0),
+    )
     centres, _, _ = rig.project(truth, np.full(len(truth), 0.1))
     observed = {
         i: centres[:, i] + (np.array([150.0, 0.0]) if 20 <= i < 45 else 0.0) for i in range(len(t))
@@ -202,19 +224,22 @@ def test_a_target_leaving_every_view_is_lost_after_out_of_view_time(rng):
     fps, n = 15.0, 90
     t = np.arange(n) / fps
     truth = np.stack([np.maximum(t - 1.0, 0.0) * 1.0, np.zeros(n), np.full(n, 2.5)], axis=1)
-    tracker = _tracker(rig, truth[0], 4)
-    tracker.redetect = False
-    tracker.loss_time_s = 3.0  # long: only the out-of-view rule can end the track early
-    tracker.out_of_view_time_s = 0.4
-    tracker.verify_drop = -1.0  # StartAt would "find" the person at the start point: not here
-    tracker.velocity_decay_s = (
-        0.0  # keep walking in the prediction (the default decay parks it at the edge)
-    )
     centres, _, visible = rig.project(truth, np.full(n, 0.1))
     # The target's true projection, also once it is beyond the image edge. As with the image cues,
     # an unseen particle scores the worst value an in-view one can get (the floor): nothing holds
     # the cloud at the image border, the motion model carries it out.
-    tracker.cues[0] = FlooredPixelCue({i: centres[:, i] for i in range(n)}, sigma_px=6.0)
+    tracker = _tracker(
+        rig,
+        truth[0],
+        4,
+        cue=FlooredPixelCue({i: centres[:, i] for i in range(n)}, sigma_px=6.0),
+        # keep walking in the prediction (the default decay parks it at the edge)
+        low_evidence=LowEvidenceSettings(redetect=False, velocity_decay_s=0.0),
+        # long: only the out-of-view rule can end the track early
+        loss=LossSettings(time_s=3.0, out_of_view_time_s=0.4),
+        # StartAt would "find" the person at the start point: not here
+        verify=VerifySettings(drop=-1.0),
+    )
     states = [
         tracker.step(Frame(i, float(ti), (np.zeros((480, 640, 3), np.uint8),) * 2)).state
         for i, ti in enumerate(t)
@@ -222,7 +247,7 @@ def test_a_target_leaving_every_view_is_lost_after_out_of_view_time(rng):
     gone = int(np.flatnonzero(~visible.all(axis=0))[0])
     assert all(s == "tracking" for s in states[:gone])
     lost_at = states.index("lost")
-    # Low evidence once the cloud has followed it out, then 0.4 s: well before the 3 s loss_time_s.
+    # Low evidence once the cloud has followed it out, then 0.4 s: well before the 3 s loss.time_s.
     assert gone < lost_at <= gone + int(1.5 * fps), (gone, lost_at)
 
 
@@ -233,13 +258,17 @@ def test_verification_moves_a_slid_cloud_back_to_the_detection(verify_drop, rng)
     fps, n = 15.0, 40
     t = np.arange(n) / fps
     truth = np.tile([0.1, 0.0, 2.5], (n, 1))
-    tracker = _tracker(rig, truth[0], 6)
-    tracker.redetect = False
-    tracker.loss_drop = 1e9  # the evidence is never judged low: only verification can help
-    tracker.verify_drop = verify_drop
-    tracker.verify_every_s = 0.5
     centres, _, _ = rig.project(truth, np.full(n, 0.1))
-    tracker.cues[0] = FlooredPixelCue({i: centres[:, i] for i in range(n)}, sigma_px=6.0)
+    tracker = _tracker(
+        rig,
+        truth[0],
+        6,
+        cue=FlooredPixelCue({i: centres[:, i] for i in range(n)}, sigma_px=6.0),
+        low_evidence=LowEvidenceSettings(redetect=False),
+        # the evidence is never judged low: only verification can help
+        evidence=EvidenceSettings(low_drop=1e9),
+        verify=VerifySettings(drop=verify_drop, every_s=0.5),
+    )
     errors = []
     for i, ti in enumerate(t):
         if i == 10:
@@ -285,12 +314,16 @@ def _leave_and_return(offer_truth: bool, reacquire: bool = True):
     t = np.arange(n) / fps
     x = np.interp(t, [0.0, 1.0, 4.5, 6.0, 9.5, 11.0], [0.0, 0.0, 2.5, 2.5, 0.0, 0.0])
     truth = np.stack([x, np.zeros(n), np.full(n, 2.5)], axis=1)
-    tracker = _tracker(rig, truth[0], 3)
-    tracker.initialiser = CandidatesOnly(truth, decoy=[-0.8, 0.3, 3.5], offer_truth=offer_truth)
-    tracker.reacquire = reacquire
-    tracker.verify_drop = -1.0
     centres, _, visible = rig.project(truth, np.full(n, 0.1))
-    tracker.cues[0] = FlooredPixelCue({i: centres[:, i] for i in range(n)}, sigma_px=6.0)
+    tracker = _tracker(
+        rig,
+        truth[0],
+        3,
+        cue=FlooredPixelCue({i: centres[:, i] for i in range(n)}, sigma_px=6.0),
+        initialiser=CandidatesOnly(truth, decoy=[-0.8, 0.3, 3.5], offer_truth=offer_truth),
+        reacquire=ReacquireSettings(enabled=reacquire),
+        verify=VerifySettings(drop=-1.0),
+    )
     est = [
         tracker.step(Frame(i, float(ti), (np.zeros((480, 640, 3), np.uint8),) * 2))
         for i, ti in enumerate(t)
@@ -334,8 +367,7 @@ def _refined_run(cues, refine_cues, layers, seed, rng_seed=5):
         initialiser=StartAt(truth[0]),
         resampler=RESAMPLERS["systematic"],
         rng=np.random.default_rng(seed),
-        n_particles=300,
-        refine_layers=layers,
+        settings=ParticleFilterSettings(n_particles=300, refine=RefineSettings(layers=layers)),
     )
     centres, _, _ = rig.project(truth, np.full(len(truth), 0.1))
     observed = {
@@ -384,18 +416,20 @@ def test_refinement_is_seed_deterministic():
 
 
 @pytest.mark.parametrize(
-    ("key", "value"),
+    ("key", "settings"),
     [
-        ("refine_layers", 0),
-        ("refine_layers", 1.5),
-        ("refine_jitter_m", -0.01),
-        ("refine_velocity_gain", 2.0),
+        ("refine.layers", ParticleFilterSettings(refine=RefineSettings(layers=0))),
+        ("refine.layers", ParticleFilterSettings(refine=RefineSettings(layers=1.5))),  # type: ignore[arg-type]
+        ("refine.jitter_m", ParticleFilterSettings(refine=RefineSettings(jitter_m=-0.01))),
+        ("refine.velocity_gain", ParticleFilterSettings(refine=RefineSettings(velocity_gain=2.0))),
+        ("n_particles", ParticleFilterSettings(n_particles=0)),
+        ("resample_below", ParticleFilterSettings(resample_below=1.5)),
     ],
 )
-def test_bad_refinement_settings_are_config_errors(key, value):
+def test_bad_settings_are_config_errors_naming_the_key(key, settings):
     from cuetrack.errors import ConfigError
 
-    with pytest.raises(ConfigError, match=f"tracker.{key}"):
+    with pytest.raises(ConfigError, match="^" + re.escape(f"tracker.{key} must")):
         ParticleFilterTracker(
             rig=_rig(),
             motion=ConstantVelocityMotion(0.05, 0.3, 0.0, 0.05, 0.2),
@@ -403,5 +437,5 @@ def test_bad_refinement_settings_are_config_errors(key, value):
             initialiser=StartAt(np.zeros(3)),
             resampler=RESAMPLERS["systematic"],
             rng=np.random.default_rng(0),
-            **{key: value},
+            settings=settings,
         )
