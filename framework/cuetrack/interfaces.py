@@ -128,9 +128,10 @@ class MotionModel(Protocol):
 class Cue(Protocol):
     """An observation model: log p(z_t | x_t) for every particle, summed over cameras.
 
-    A cue returns log values, never raw probabilities, and never NaN: a particle that a camera
-    cannot see gets a documented finite value there (see
-    :func:`cuetrack.vision.cue_utils.sum_over_cameras`).
+    A cue returns log values, never raw probabilities, and never NaN or ``+inf`` (``-inf`` rules
+    a particle out): a particle that a camera cannot see gets a documented finite value there
+    (see :func:`cuetrack.vision.cue_utils.sum_over_cameras`). The arrays of ``views`` are
+    read-only; the particle filter checks every result (:mod:`cuetrack.filtering.cue_contract`).
     Cues that need a per-camera reference (a target histogram) receive it in :meth:`start`.
     """
 

@@ -13,6 +13,8 @@ particle is ruled out the filter starts over). NaN and ``+inf`` are errors.
 
 from __future__ import annotations
 
+import contextlib
+from collections.abc import Iterator
 from typing import Any
 
 import numpy as np
@@ -56,6 +58,13 @@ def check_log_likelihood(cue: Any, result: Any, n_particles: int) -> np.ndarray:
     CueContractError
         Naming the cue and what was wrong, e.g. ``cue 'x' returned shape (), expected (400,)``.
     """
+    if (
+        isinstance(result, np.ndarray)
+        and result.shape == (n_particles,)
+        and result.dtype.kind == "f"
+        and bool((result < np.inf).all())  # one pass: False for NaN and for +inf
+    ):
+        return result
     name = _cue_name(cue)
     if not isinstance(result, np.ndarray):
         shape = getattr(result, "shape", None)  # a numpy scalar has one
@@ -72,20 +81,19 @@ def check_log_likelihood(cue: Any, result: Any, n_particles: int) -> np.ndarray:
         raise CueContractError(
             f"cue '{name}' returned dtype {result.dtype}, expected real floats (float64)"
         )
-    if not bool((result < np.inf).all()):  # one pass: False for NaN and for +inf
-        n_nan = int(np.isnan(result).sum())
-        what = f"NaN for {n_nan}" if n_nan else f"+inf for {int(np.isposinf(result).sum())}"
-        raise CueContractError(
-            f"cue '{name}' returned {what} of {n_particles} particles "
-            f"(log likelihoods are finite, or -inf for an impossible particle)"
-        )
-    return result
+    n_nan = int(np.isnan(result).sum())
+    what = f"NaN for {n_nan}" if n_nan else f"+inf for {int(np.isposinf(result).sum())}"
+    raise CueContractError(
+        f"cue '{name}' returned {what} of {n_particles} particles "
+        f"(log likelihoods are finite, or -inf for an impossible particle)"
+    )
 
 
-def checked_log_likelihood(cue: Cue, views: ParticleViews, frame: Frame) -> np.ndarray:
-    """``cue``'s log likelihoods of ``views``, held to the contract (:class:`CueContractError`)."""
+@contextlib.contextmanager
+def no_writes_into_views(cue: Any) -> Iterator[None]:
+    """Turn numpy's error for a write into the read-only views into a :class:`CueContractError`."""
     try:
-        result = cue.log_likelihood(views, frame)
+        yield
     except ValueError as exc:
         if "read-only" not in str(exc):
             raise
@@ -93,6 +101,12 @@ def checked_log_likelihood(cue: Cue, views: ParticleViews, frame: Frame) -> np.n
             f"cue '{_cue_name(cue)}' wrote into the particle views, which are read-only ({exc}); "
             f"copy an array before changing it"
         ) from exc
+
+
+def checked_log_likelihood(cue: Cue, views: ParticleViews, frame: Frame) -> np.ndarray:
+    """``cue``'s log likelihoods of ``views``, held to the contract (:class:`CueContractError`)."""
+    with no_writes_into_views(cue):
+        result = cue.log_likelihood(views, frame)
     return check_log_likelihood(cue, result, views.n_particles)
 
 
@@ -108,6 +122,7 @@ __all__ = [
     "CueContractError",
     "check_log_likelihood",
     "checked_log_likelihood",
+    "no_writes_into_views",
     "read_only",
     "read_only_views",
     "summed_log_likelihood",

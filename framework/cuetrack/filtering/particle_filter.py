@@ -28,6 +28,7 @@ import numpy as np
 
 from cuetrack.config.build import BuildContext
 from cuetrack.errors import ConfigError
+from cuetrack.filtering.cue_contract import no_writes_into_views
 from cuetrack.filtering.settings import ParticleFilterParams, ParticleFilterSettings
 from cuetrack.filtering.sir import MIN_DT, SIRCore, project_particles
 from cuetrack.filtering.supervision import (
@@ -161,7 +162,8 @@ class ParticleFilterTracker:
             return False
         views = self.core.project(init.states, frame)
         for cue in self.cues + self.refine_cues:
-            cue.start(frame, views, init.target)
+            with no_writes_into_views(cue):
+                cue.start(frame, views, init.target)
         self._begin_track(init, frame.timestamp)
         log.info("frame %d: person detected at %s", frame.index, np.round(init.target.position, 3))
         return True
@@ -303,7 +305,8 @@ class ParticleFilterTracker:
         if adaptive:
             est_views = self.core.project(mean[None, :], frame)
             for cue in adaptive:
-                cue.end_step(frame, est_views, estimate)
+                with no_writes_into_views(cue):
+                    cue.end_step(frame, est_views, estimate)
 
 
 def _component_params(params_node: Any, name: str) -> Any:

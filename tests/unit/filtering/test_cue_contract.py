@@ -121,3 +121,13 @@ def test_minus_inf_rules_particles_out_and_all_minus_inf_starts_over():
 def test_float32_results_are_accepted():
     result = np.zeros(N, np.float32)
     assert check_log_likelihood(Probe(None), result, N) is result
+
+
+def test_a_cue_writing_into_the_views_when_started_is_an_error():
+    class WritesOnStart(Probe):
+        def start(self, frame, views, target):
+            views.visible[:] = True
+
+    tracker = _tracker(WritesOnStart(lambda v: np.zeros(v.n_particles)))
+    with pytest.raises(CueContractError, match="^cue 'probe' wrote into the particle views"):
+        tracker.step(Frame(0, 0.0, IMAGES))
