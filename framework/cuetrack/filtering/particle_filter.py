@@ -168,11 +168,10 @@ class ParticleFilterTracker:
         log.info("frame %d: person detected at %s", frame.index, np.round(init.target.position, 3))
         return True
 
-    def _evidence_of(self, init: Initialisation, frame: Frame) -> tuple[float, Any, np.ndarray]:
-        """A fresh cloud's log evidence by the main cues, its views and log likelihoods."""
-        views = self.core.project(init.states, frame)
-        log_lik = self.core.log_likelihood(views, frame)
-        return log_sum_exp(init.log_weights + log_lik), views, log_lik
+    def _evidence_of(self, init: Initialisation, frame: Frame) -> tuple[float, np.ndarray]:
+        """A fresh cloud's log evidence by the main cues, and their log likelihoods ``(N,)``."""
+        log_lik = self.core.log_likelihood(self.core.project(init.states, frame), frame)
+        return log_sum_exp(init.log_weights + log_lik), log_lik
 
     def _reacquire(self, frame: Frame) -> bool:
         """After a loss, resume the track from the best unconfirmed candidate the cues recognise."""
@@ -182,7 +181,7 @@ class ParticleFilterTracker:
         candidates = self.initiator.candidates(frame, policy.settings.candidates)
         evidences = []
         for init in candidates:
-            evidence = self._evidence_of(init, frame)[0]
+            evidence, _ = self._evidence_of(init, frame)
             log.debug(
                 "frame %d: candidate at %s: evidence %.1f",
                 frame.index,
@@ -210,7 +209,7 @@ class ParticleFilterTracker:
         init = self.initiator.detect(frame)
         if init is None:
             return None
-        evidence, _, log_lik = self._evidence_of(init, frame)
+        evidence, log_lik = self._evidence_of(init, frame)
         if not self.verification.prefers(evidence, log_evidence):
             return None
         log.info(
