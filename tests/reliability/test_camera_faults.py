@@ -248,5 +248,7 @@ def test_a_cue_returning_nan_is_an_error_not_a_nan_estimate(rng):
         assert np.all(np.isfinite(tracker.step(Frame(i, i / 10.0, IMAGES)).position))
     from cuetrack.filtering.cue_contract import CueContractError
 
-    with pytest.raises(CueContractError, match=r"^cue 'blinding' returned NaN for 100 of 100 particles"):
+    with pytest.raises(
+        CueContractError, match=r"^cue 'blinding' returned NaN for 100 of 100 particles"
+    ):
         tracker.step(Frame(3, 0.3, IMAGES))
