@@ -130,9 +130,10 @@ class MotionModel(Protocol):
 class Cue(Protocol):
     """An observation model: log p(z_t | x_t) for every particle, summed over cameras.
 
-    A cue returns log values, never raw probabilities, and never NaN: a particle that a camera
-    cannot see gets a documented finite value there (see
-    :func:`cuetrack.vision.cue_utils.sum_over_cameras`).
+    A cue returns log values, never raw probabilities, and never NaN or ``+inf`` (``-inf`` rules
+    a particle out): a particle that a camera cannot see gets a documented finite value there
+    (see :func:`cuetrack.vision.cue_utils.sum_over_cameras`). The arrays of ``views`` are
+    read-only; the particle filter checks every result (:mod:`cuetrack.filtering.cue_contract`).
     Cues that need a per-camera reference (a target histogram) receive it in :meth:`start`.
     """
 
@@ -147,11 +148,13 @@ class Cue(Protocol):
         ...
 
 
+@runtime_checkable
 class AdaptiveCue(Cue, Protocol):
     """A cue that updates its reference after each step (optional; e.g. Nummiaro's target update).
 
-    The particle filter calls ``end_step`` when the cue has it, with the views of the single
-    estimated state (``N = 1``) and the step's normalised weights' effective sample size.
+    The particle filter calls ``end_step`` on every cue that is an ``AdaptiveCue``
+    (``isinstance(cue, AdaptiveCue)``) after each step that was not low in evidence, with the
+    views of the single estimated state (``N = 1``) and the step's :class:`Estimate`.
     """
 
     def end_step(self, frame: Frame, estimate_views: ParticleViews, estimate: Estimate) -> None: ...
@@ -188,9 +191,7 @@ class Initialisation:
 class Initialiser(Protocol):
     """Finds the person and draws the starting particle set (paper Sec. 6).
 
-    Optional: ``candidates(frame, n_particles, rng, limit) -> list[Initialisation]``, unconfirmed
-    hypotheses (best first) that a tracker may score with its cues to re-acquire a lost person
-    when ``initialise`` finds nothing (see ``tracker.reacquire``).
+    Optional: ``candidates`` (see :class:`CandidateInitialiser`).
     """
 
     def initialise(
@@ -243,6 +244,21 @@ class Metric(Protocol):
 
 
 # --- optional capabilities and the plugin-edge kinds (plugin host, registry, contract tests) ---
+
+
+@runtime_checkable
+class CandidateInitialiser(Initialiser, Protocol):
+    """An initialiser that also offers unconfirmed hypotheses (optional).
+
+    A tracker may score them with its cues to re-acquire a lost person when ``initialise``
+    finds nothing (the particle filter's ``tracker.reacquire``).
+    """
+
+    def candidates(
+        self, frame: Frame, n_particles: int, rng: np.random.Generator, limit: int = 4
+    ) -> list[Initialisation]:
+        """At most ``limit`` starting clouds, best first (possibly none)."""
+        ...
 
 
 @runtime_checkable

@@ -170,3 +170,13 @@ def test_true_head_beats_a_head_half_a_metre_away(cue_name, started, scene):
     )
     labels = ["truth", *(str(tuple(float(x) for x in o)) for o in offsets)]
     assert np.all(out[0] > out[1:]), dict(zip(labels, out.round(3)))
+
+
+def test_result_passes_the_particle_filters_run_time_check(started, scene, rng):
+    """The filter checks every result (cuetrack.filtering.cue_contract); a cue must pass it."""
+    from cuetrack.filtering.cue_contract import check_log_likelihood
+
+    frame = scene.frame()
+    views = scene.views(scene.awkward_states(rng, 300), frame)
+    result = started.log_likelihood(views, frame)
+    assert check_log_likelihood(started, result, 300) is result
