@@ -154,7 +154,7 @@ def board_spec(board: Any) -> Any:
 
 def given_intrinsics(cfg: Any) -> Any:
     """The ``(left, right)`` cameras of ``cfg.intrinsics`` (held fixed), or None."""
-    from cuetrack.io.calibration import load_rig
+    from cuetrack.config.rigs import load_rig
 
     if cfg.intrinsics is None:
         if cfg.intrinsics_cameras is not None:

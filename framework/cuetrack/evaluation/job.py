@@ -221,7 +221,7 @@ def _run(cfg: Any, run_dir: Path, overrides: list[str], ids: dict[str, Any]) -> 
         )
     bar.close()
 
-    values: dict[str, Any] = dict(ident)  # type: ignore[no-redef]
+    values: dict[str, Any] = dict(ident)
     truth = source.groundtruth
     values["has_groundtruth"] = truth is not None
     aligned = None
