@@ -1,4 +1,5 @@
-"""Ctrl-C during ``cuetrack-track``: the rows written so far stay readable, and stderr says where."""
+"""Ctrl-C during ``cuetrack-track``: the rows written so far stay readable under a name that says
+they are partial (``tracks.csv.partial-XXXXXXXX``), and stderr says where."""
 
 from __future__ import annotations
 
@@ -29,11 +30,13 @@ def long_sequence(path: Path) -> Path:
     return path
 
 
-def complete_rows(path: Path) -> int:
-    """Lines of ``path`` ended by a newline, header included (0 if it does not exist yet)."""
+def complete_rows(out: Path) -> int:
+    """Lines ended by a newline, header included, of the run's partial file beside ``out`` (0
+    if it does not exist yet)."""
     try:
-        return path.read_text().count("\n")
-    except FileNotFoundError:
+        (partial,) = out.parent.glob(f"{out.name}.partial-*")
+        return partial.read_text().count("\n")
+    except (ValueError, FileNotFoundError):
         return 0
 
 
@@ -66,10 +69,14 @@ def test_ctrl_c_leaves_the_rows_so_far_readable_and_says_where(tmp_path):
     assert "Traceback" not in stderr, stderr
     messages = [ln for ln in stderr.splitlines() if ln.startswith("cuetrack:")]
     assert len(messages) == 1, stderr
-    tracks = read_tracks(out)
+    assert not out.exists()  # an interrupted run is never taken for a complete one
+    (partial,) = tmp_path.glob("tracks.csv.partial-*")
+    tracks = read_tracks(partial)
     n_rows = len(tracks["frame"])
     assert 1 <= n_rows < N_FRAMES
-    assert messages[0] == f"cuetrack: interrupted; the {n_rows} rows so far are in {out}"
+    assert messages[0] == (
+        f"cuetrack: interrupted; the {n_rows} rows so far are in {partial}; {out} not written"
+    )
     assert list(tracks["frame"]) == list(range(n_rows))
-    assert out.read_text().endswith("\n")  # the last row is complete
+    assert partial.read_text().endswith("\n")  # the last row is complete
     assert "frames: " in stdout  # the summary of what was done

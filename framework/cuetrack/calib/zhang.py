@@ -102,6 +102,10 @@ def find_corners(gray: np.ndarray, columns: int, rows: int) -> np.ndarray | None
     return cv2.cornerSubPix(gray, corners, SUBPIX_WINDOW, (-1, -1), SUBPIX_CRITERIA)
 
 
+#: Largest plausible chessboard square (metres): a bigger value is millimetres given as metres.
+MAX_SQUARE = 0.5
+
+
 def check_board(columns: object, rows: object, square: object) -> None:
     """Raise :class:`ConfigError` naming ``board.columns/rows/square`` when one is unusable."""
     for key, value in (("board.columns", columns), ("board.rows", rows)):
@@ -115,6 +119,11 @@ def check_board(columns: object, rows: object, square: object) -> None:
         or square <= 0
     ):
         raise ConfigError(f"board.square must be a positive size in metres, got {square!r}")
+    if square > MAX_SQUARE:
+        raise ConfigError(
+            f"board.square={square!r}: a square over {MAX_SQUARE:g} m; is it in millimetres? "
+            f"give metres (board.square={square / 1000:g} for {square:g} mm)"
+        )
 
 
 def _check_finite(name: str, *arrays: object) -> None:

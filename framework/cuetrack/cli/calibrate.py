@@ -99,6 +99,7 @@ def calibrate(cfg: Any) -> None:
     from omegaconf import OmegaConf
 
     from cuetrack.calib.zhang import calibrate_stereo, check_board
+    from cuetrack.io.atomic import atomic_write_text
     from cuetrack.io.calibration import validate_rig, write_calibration
 
     check_known_keys(cfg)
@@ -118,7 +119,7 @@ def calibrate(cfg: Any) -> None:
     for line in lines:
         print(line)
     run_dir = Path(HydraConfig.get().runtime.output_dir)
-    (run_dir / "report.txt").write_text("\n".join(lines) + "\n")
+    atomic_write_text(run_dir / "report.txt", "\n".join(lines) + "\n")
 
     check_output(output, cfg.overwrite)  # again: the file may have appeared meanwhile
     write_calibration(output, result.rig)

@@ -221,7 +221,9 @@ def validate_command_line(
     try:
         jobs = _combinations(overrides) if args.multirun else [overrides]
     except (HydraException, OmegaConfBaseException) as exc:
-        raise CuetrackError(f"command line: {hydra_error_line(exc)}") from None
+        raise CuetrackError(
+            f"command line: {hydra_error_line(exc)}{quoting_hint(overrides)}"
+        ) from None
     with command_line_hydra(args, task):
         try:
             _check_hydra_groups(hydra_overrides)
@@ -232,7 +234,7 @@ def validate_command_line(
                 cfg = compose(config_name=config_name, overrides=job)
                 check_config(cfg)
             except (HydraException, OmegaConfBaseException) as exc:
-                raise CuetrackError(f"config: {hydra_error_line(exc)}") from None
+                raise CuetrackError(f"config: {hydra_error_line(exc)}{quoting_hint(job)}") from None
 
 
 @contextlib.contextmanager
@@ -284,9 +286,33 @@ def command_line_hydra(
         GlobalHydra.instance().clear()
 
 
+def quoting_hint(overrides: list[str]) -> str:
+    """A hint for a value Hydra's lexer refuses unquoted: a space or a non-ASCII character.
+
+    Hydra reads ``key=value`` itself after the shell: such a value needs quotes that reach
+    Hydra, i.e. double quotes inside single ones (``'sequence="/tmp/é x"'``).
+    """
+    for override in overrides:
+        key, sep, value = override.partition("=")
+        if not sep or value[:1] in ("'", '"'):
+            continue
+        if any(ch.isspace() or ord(ch) > 127 for ch in value):
+            return (
+                f"; a value with spaces or non-ASCII characters must be quoted for Hydra: "
+                f"""'{key}="{value}"'"""
+            )
+    return ""
+
+
 def check_config(cfg: Any) -> None:
-    """Registry-level checks that Hydra cannot do: the named components exist."""
+    """Registry-level checks that Hydra cannot do: the named components exist; the seed is one
+    numpy accepts."""
+    from cuetrack.errors import ConfigError
     from cuetrack.plugin_host.host import default_host
+
+    seed = cfg.get("seed") if hasattr(cfg, "get") else None
+    if isinstance(seed, int) and not isinstance(seed, bool) and seed < 0:
+        raise ConfigError(f"seed={seed}: must be a non-negative integer (0, 1, 2, ...)")
 
     registry = default_host().registry
     tracker = cfg.get("tracker") if hasattr(cfg, "get") else None

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import sys
 from collections.abc import Sequence
+from pathlib import Path
 
 from cuetrack.cli.common import cli_entry
 from cuetrack.errors import CuetrackError
@@ -78,6 +79,7 @@ def parse_args(argv: Sequence[str]) -> tuple[str, str, dict[str, str]]:
 
 def run(argv: Sequence[str]) -> str:
     """Run the import; returns the summary line printed by :func:`main`."""
+    from cuetrack.io.atomic import output_lock, refuse_input_overlap
     from cuetrack.io.caliscope import import_caliscope  # cv2 only when actually importing
 
     _, source, values = parse_args(argv)
@@ -87,9 +89,11 @@ def run(argv: Sequence[str]) -> str:
     max_frames = _parse_int(values["max_frames"], "max_frames") if "max_frames" in values else None
     every = _parse_int(values.get("every", "1"), "every")
     overwrite = _parse_bool(values.get("overwrite", "false"), "overwrite")
-    result = import_caliscope(
-        source, cams, values["out"], max_frames=max_frames, every=every, overwrite=overwrite
-    )
+    refuse_input_overlap(values["out"], [source], "out=")
+    with output_lock(Path(values["out"]).absolute()):
+        result = import_caliscope(
+            source, cams, values["out"], max_frames=max_frames, every=every, overwrite=overwrite
+        )
     return (
         f"wrote {result.out_dir}: {result.n_frames} frames of cameras {result.cams[0]} (left) and "
         f"{result.cams[1]} (right), sync_index {int(result.sync_indices[0])}.."
@@ -109,6 +113,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     except CuetrackError as exc:
         print(f"cuetrack: {exc}", file=sys.stderr)
         return exc.exit_code
+    except KeyboardInterrupt:
+        print(
+            "cuetrack: interrupted; nothing imported (an earlier folder at out= is untouched; "
+            "the frames so far are in a .partial- folder beside it)",
+            file=sys.stderr,
+        )
+        return 130
     return 0
 
 

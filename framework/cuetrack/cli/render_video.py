@@ -69,12 +69,16 @@ def parse_args(argv: Sequence[str]) -> tuple[str, str, dict[str, str]]:
 def run(argv: Sequence[str]) -> str:
     import cv2
 
+    from cuetrack.io.atomic import atomic_write_bytes, output_lock, refuse_input_overlap
     from cuetrack.io.sequence import SequenceFolder
     from cuetrack.viz.overlay import TrackTable, render_overlay_video
 
     sequence, tracks, options = parse_args(argv)
-    out = Path(options["out"])
+    out = Path(options["out"]).absolute()
     overwrite = _bool(options.get("overwrite", "false"), "overwrite")
+    refuse_input_overlap(out, [sequence, tracks], "out=")
+    if out.is_dir():
+        raise ConfigError(f"output '{out}' is a folder; give a file name such as clip.mp4")
     if out.exists() and not overwrite:
         raise ConfigError(f"output '{out}' exists; choose another out= or pass overwrite=true")
     if not out.parent.is_dir():
@@ -84,20 +88,24 @@ def run(argv: Sequence[str]) -> str:
     progress = _bool(options.get("progress", "true"), "progress")
     source = SequenceFolder(sequence)
     track = TrackTable.read(tracks)
-    render_overlay_video(source, track, out, max_frames=max_frames, progress=progress)
-    lines = [f"video: {out}"]
-    if still is not None:
-        capture = cv2.VideoCapture(str(out))
-        try:
-            capture.set(cv2.CAP_PROP_POS_FRAMES, still)
-            ok, image = capture.read()
-        finally:
-            capture.release()
-        if not ok:
-            raise ConfigError(f"still={still}: the video has no frame {still}")
-        png = out.with_name(f"{out.stem}.frame{still}.png")
-        cv2.imwrite(str(png), image)
-        lines.append(f"still: {png}")
+    with output_lock(out):
+        # The video is written beside `out` under a temporary name and renamed when complete.
+        render_overlay_video(
+            source, track, out, max_frames=max_frames, progress=progress, overwrite=overwrite
+        )
+        lines = [f"video: {out}"]
+        if still is not None:
+            capture = cv2.VideoCapture(str(out))
+            try:
+                capture.set(cv2.CAP_PROP_POS_FRAMES, still)
+                ok, image = capture.read()
+            finally:
+                capture.release()
+            if not ok:
+                raise ConfigError(f"still={still}: the video has no frame {still}")
+            png = out.with_name(f"{out.stem}.frame{still}.png")
+            atomic_write_bytes(png, cv2.imencode(".png", image)[1].tobytes())
+            lines.append(f"still: {png}")
     return "\n".join(lines)
 
 
@@ -109,6 +117,8 @@ def main(argv: list[str] | None = None) -> None:
         print(run(sys.argv[1:] if argv is None else argv))
     except CuetrackError as exc:
         fail(str(exc))
+    except KeyboardInterrupt:
+        fail("interrupted; no video written (an earlier one at out= is untouched)", 130)
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -50,6 +50,10 @@ def run(argv: Sequence[str]) -> str:
     plots_text = options.get("plots", "true").strip().lower()
     if plots_text not in ("true", "false", "yes", "no", "1", "0"):
         raise UsageError(f"plots={options['plots']}: expected true or false")
+    if options.get("out"):  # before any work: a file or a read-only folder is one line
+        from cuetrack.io.atomic import check_output_folder
+
+        check_output_folder(options["out"], "out=")
     report = write_report(
         run_dir,
         columns=[c.strip() for c in columns] or list(DEFAULT_REPORT_COLUMNS),

@@ -25,6 +25,7 @@ def simulate(cfg: Any) -> None:
     from hydra.core.hydra_config import HydraConfig
     from hydra.utils import to_absolute_path
 
+    from cuetrack.io.atomic import output_lock
     from cuetrack.sim.config import n_frames_of, to_simulate_config
     from cuetrack.sim.sequence import render_sequence
 
@@ -33,7 +34,8 @@ def simulate(cfg: Any) -> None:
         out = Path(HydraConfig.get().runtime.output_dir) / "sequence"
     else:
         out = Path(to_absolute_path(str(config.out)))
-    render_sequence(config, out, overwrite=config.overwrite)
+    with output_lock(out):  # a second run on the same out= refuses at once
+        render_sequence(config, out, overwrite=config.overwrite)
     print(
         f"{config.scenario.name}: {n_frames_of(config)} frames, {config.width}x{config.height} "
         f"@ {config.fps:g} fps, seed {config.seed} -> {out}"

@@ -34,11 +34,14 @@ def open_source(cfg: Any) -> Any:
     the built-in default scene; wrapped to save its frames when ``record=DIR`` is given."""
     source = _open_unrecorded_source(cfg)
     if cfg.get("record") is not None:
+        from cuetrack.io.atomic import refuse_input_overlap
         from cuetrack.io.live_record import RecordingSource
 
+        record = resolve_path(cfg.record)
+        refuse_input_overlap(record, input_paths(source), "record=")
         max_frames = None if cfg.max_frames is None else int(cfg.max_frames)
         source = RecordingSource(
-            source, resolve_path(cfg.record), overwrite=bool(cfg.overwrite), max_frames=max_frames
+            source, record, overwrite=bool(cfg.overwrite), max_frames=max_frames
         )
     return source
 
@@ -65,10 +68,22 @@ def _open_unrecorded_source(cfg: Any) -> Any:
     return SequenceFolder(path)
 
 
-def output_path(cfg: Any, run_dir: Path) -> Path:
+def input_paths(source: Any) -> list[Path]:
+    """Files and folders ``source`` reads (a sequence folder, a calibration file)."""
+    inner = getattr(source, "source", source)  # a RecordingSource wraps the real one
+    paths = [getattr(inner, "path", None), getattr(inner, "calibration_path", None)]
+    return [Path(p) for p in paths if p is not None]
+
+
+def output_path(cfg: Any, run_dir: Path, inputs: list[Path] = []) -> Path:  # noqa: B006
+    from cuetrack.io.atomic import refuse_input_overlap
+
     if cfg.output is None:
         run_dir.mkdir(parents=True, exist_ok=True)
     path = resolve_path(cfg.output) if cfg.output is not None else run_dir / "tracks.csv"
+    refuse_input_overlap(path, inputs, "output=")
+    if path.is_dir():
+        raise ConfigError(f"output '{path}' is a folder; give a file name such as tracks.csv")
     if path.exists() and not cfg.overwrite:
         raise ConfigError(f"output '{path}' exists; choose another output= or pass overwrite=true")
     if not path.parent.is_dir():
@@ -146,14 +161,28 @@ def track(cfg: Any) -> None:
 def _track(cfg: Any) -> None:
     from hydra.core.hydra_config import HydraConfig
 
+    from cuetrack.io.atomic import output_lock
+
+    run_dir = Path(HydraConfig.get().runtime.output_dir)
+    source = open_source(cfg)
+    out = output_path(cfg, run_dir, input_paths(source))
+    with contextlib.ExitStack() as locks:  # one run per output: a second one refuses at once
+        locks.enter_context(output_lock(out))
+        if getattr(source, "recorded_frames", None) is not None:
+            locks.enter_context(output_lock(source.path))
+        _track_into(cfg, source, out)
+
+
+def _track_into(cfg: Any, source: Any, out: Path) -> None:
+    import numpy as np
+
     from cuetrack.io.camera_health import CameraHealthConfig
+    from cuetrack.io.rig_consistency import StereoConsistencyMonitor
+    from cuetrack.io.sequence import SequenceWarning
     from cuetrack.io.tracks import TracksWriter
     from cuetrack.progress import progress_bar
     from cuetrack.runner import run_tracker
 
-    run_dir = Path(HydraConfig.get().runtime.output_dir)
-    source = open_source(cfg)
-    out = output_path(cfg, run_dir)
     tracker = build_tracker_for(cfg, source.rig)
     total = len(source) if hasattr(source, "__len__") else None
     if cfg.max_frames is not None and total is not None:
@@ -161,31 +190,41 @@ def _track(cfg: Any) -> None:
     bar = progress_bar(
         total=total, enabled=bool(cfg.progress), desc=f"tracking {source.name}", unit="frame"
     )
-    # The file is opened by the first row, so a run that fails before it leaves an earlier file
-    # at `out` untouched even with overwrite=true; without overwrite it is opened exclusively
-    # (two runs started in the same second share a run folder).
+    # Rows go to a temporary file beside `out`, renamed to `out` when the run is complete: an
+    # earlier file at `out` is replaced only then. Without overwrite the rename refuses a file
+    # that appeared meanwhile (two runs started in the same second share a run folder).
     writer = TracksWriter(out, exclusive=not cfg.overwrite)
+    monitor = StereoConsistencyMonitor(source.rig)
+
+    def on_estimate(frame: Any, estimate: Any) -> None:
+        writer.write(frame.index, frame.timestamp, estimate)
+        monitor.observe(frame, has_estimate=bool(np.all(np.isfinite(estimate.position))))
+
     try:
         result = run_tracker(
             tracker,
             source,
-            on_estimate=lambda f, e: writer.write(f.index, f.timestamp, e),
+            on_estimate=on_estimate,
             max_frames=cfg.max_frames,
             progress=bar.update,
             camera_health=CameraHealthConfig(**cfg.camera_health),
         )
-        if writer.n_rows == 0 and not result.interrupted:
-            writer.open()  # no frames (max_frames=0): the header alone
+        if not result.interrupted:
+            writer.commit()  # no frames (max_frames=0): the header alone
     finally:
         writer.close()
     bar.close()
+    rig_warning = monitor.warning()
+    if rig_warning is not None:
+        warnings.warn(rig_warning, SequenceWarning, stacklevel=1)
     for line in summarise(result, source):
         print(line)
     if result.interrupted:
+        kept = "untouched" if out.exists() else "not written"
         where = (
-            f"the {writer.n_rows} rows so far are in {out}"
+            f"the {writer.n_rows} rows so far are in {writer.partial_path}; {out} {kept}"
             if writer.n_rows
-            else f"no rows written; {out} untouched"
+            else f"no rows written; {out} {kept}"
         )
         print(f"cuetrack: interrupted; {where}", file=sys.stderr)
         sys.exit(130)

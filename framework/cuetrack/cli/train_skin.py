@@ -2,6 +2,7 @@
 
     cuetrack-train-skin --uci Skin_NonSkin.txt --out skin.npz [--bins-h 30 --bins-s 32]
     cuetrack-train-skin --images DIR --masks DIR --out skin.npz
+    cuetrack-train-skin --uci Skin_NonSkin.txt --out skin.npz --overwrite   # replace skin.npz
 
 Masks have the same file stem as their image (any format ``cv2.imread`` reads); white (> 127) is
 skin. The command prints the training size and the accuracy on a held-out half of the labelled
@@ -38,6 +39,9 @@ def build_parser() -> argparse.ArgumentParser:
         "--masks", type=Path, help="folder of skin masks (same stem as the image; white = skin)"
     )
     parser.add_argument("--out", type=Path, required=True, help="model file to write (.npz)")
+    parser.add_argument(
+        "--overwrite", action="store_true", help="replace an existing model file at --out"
+    )
     parser.add_argument("--bins-h", type=int, default=30, help="hue bins (default 30)")
     parser.add_argument("--bins-s", type=int, default=32, help="saturation bins (default 32)")
     parser.add_argument(
@@ -120,7 +124,24 @@ def held_out_accuracy(
     }
 
 
+def check_out(args: argparse.Namespace) -> None:
+    """Refuse, before any work, an --out that is a folder, an input, or an existing model."""
+    from cuetrack.io.atomic import refuse_input_overlap
+
+    out: Path = args.out
+    refuse_input_overlap(out, [args.uci, args.images, args.masks], "--out")
+    if out.is_dir():
+        raise DataError("--out is a folder; give a file name such as skin.npz", path=out)
+    if out.exists() and not args.overwrite:
+        raise DataError(
+            "--out exists; choose another file or pass --overwrite to replace it", path=out
+        )
+    if not out.absolute().parent.is_dir():
+        raise DataError("output folder does not exist", path=out.absolute().parent)
+
+
 def run(args: argparse.Namespace) -> str:
+    check_out(args)
     if args.uci is not None and (args.images is not None or args.masks is not None):
         raise CuetrackError("give either --uci or --images with --masks, not both")
     if not (1 <= args.bins_h <= 180):
@@ -149,9 +170,7 @@ def run(args: argparse.Namespace) -> str:
         provenance=f"{provenance}: {n_skin} skin pixels, {args.bins_h}x{args.bins_s} HS bins"
         + (f"; {args.provenance}" if args.provenance else ""),
     )
-    if args.out.parent and not args.out.parent.is_dir():
-        raise DataError("output folder does not exist", path=args.out.parent)
-    model.save(args.out)
+    model.save(args.out, overwrite=args.overwrite)
     return (
         f"trained on {n_skin} skin pixels of {pixels.shape[0]} labelled ({args.bins_h}x{args.bins_s} bins)\n"
         f"held-out accuracy {scores['accuracy']:.4f} (skin found {scores['tpr']:.4f}, "

@@ -123,13 +123,10 @@ def format_number(value: float) -> str:
 
 
 def atomic_write_text(path: str | os.PathLike[str], text: str) -> None:
-    """Write ``text`` to ``path`` through a temporary file and a rename (never half-written)."""
-    path = Path(path)
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    try:
-        with tmp.open("w", newline="", encoding="utf-8") as handle:
-            handle.write(text)
-        os.replace(tmp, path)
-    finally:
-        if tmp.exists():
-            tmp.unlink()
+    """Write ``text`` to ``path`` through a temporary file and a rename (never half-written).
+
+    Kept for the callers that import it from here; see :mod:`cuetrack.io.atomic`.
+    """
+    from cuetrack.io.atomic import atomic_write_text as write
+
+    write(path, text)

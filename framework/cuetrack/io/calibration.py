@@ -69,7 +69,9 @@ def read_calibration(path: str | os.PathLike[str]) -> Rig:
     ------
     DataError
         Missing or unparsable file, missing key, wrong shape, NaN/inf, non-positive image size,
-        singular K or ``K[2] != [0, 0, 1]``, R not a rotation; one line naming the file and key.
+        singular K or ``K[2] != [0, 0, 1]``, R not a rotation; numbers no real rig has
+        (:func:`check_rig_sanity`: T in millimetres, intrinsics of another image size, ...);
+        one line naming the file and key.
     """
     path = Path(path)
     if path.is_dir() and (path / CALIBRATION_FILE).is_file():
@@ -100,7 +102,9 @@ def read_calibration(path: str | os.PathLike[str]) -> Rig:
                 translations.append(T.ravel())
     finally:
         storage.release()
-    return Rig(tuple(cameras), np.stack(rotations), np.stack(translations))
+    rig = Rig(tuple(cameras), np.stack(rotations), np.stack(translations))
+    check_rig_sanity(rig, path)
+    return rig
 
 
 def _open_storage(path: Path) -> cv2.FileStorage:
@@ -268,6 +272,133 @@ def check_rotation(R: np.ndarray, key: str, path: object) -> None:
 
 
 # ----------------------------------------------------------------------------------------------
+# sanity: numbers that are valid matrices but cannot be this rig (a unit or a size mistake)
+
+#: Plausible distance between two cameras of a rig (metres): 2 cm to 5 m.
+BASELINE_RANGE = (0.02, 5.0)
+#: The principal point must lie within this fraction of the image size from its centre.
+PRINCIPAL_POINT_OFF_CENTRE = 0.3
+#: Plausible horizontal field of view (degrees) and pixel aspect fx / fy.
+FOV_RANGE = (3.0, 175.0)
+ASPECT_RANGE = (0.5, 2.0)
+#: Depths (metres) in front of camera 1 searched for a point that another camera sees too.
+OVERLAP_DEPTHS = (0.2, 20.0)
+
+
+def check_rig_sanity(rig: Rig, path: object) -> None:
+    """DataError naming ``path``, the key and the likely mistake when ``rig`` cannot be a real
+    rig: a baseline outside 2 cm - 5 m (T in millimetres?), a principal point outside the image
+    or far from its centre (intrinsics of another image size?), an implausible focal length,
+    distortion that does not map the image one-to-one, cameras whose views cannot overlap."""
+    for index, camera in enumerate(rig.cameras):
+        _check_camera_fits_image(camera, f"K{index + 1}", f"D{index + 1}", path)
+    low, high = BASELINE_RANGE
+    for index in range(1, rig.n_cameras):
+        t_key = _extrinsic_keys(index + 1)[1]
+        baseline = float(np.linalg.norm(rig.T[index]))
+        if baseline > high:
+            raise DataError(
+                f"key '{t_key}': baseline |T| = {baseline:.4g} m, more than {high:g} m: is T in "
+                f"millimetres? it must be in metres",
+                path=path,
+            )
+        if baseline < low:
+            raise DataError(
+                f"key '{t_key}': baseline |T| = {baseline:.4g} m, less than {low * 100:g} cm: "
+                f"is T in metres (not kilometres or scaled)? a stereo rig needs its cameras apart",
+                path=path,
+            )
+        if not _views_overlap(rig, index):
+            raise DataError(
+                f"key '{_extrinsic_keys(index + 1)[0]}': cameras 1 and {index + 1} see nothing in "
+                f"common between {OVERLAP_DEPTHS[0]:g} and {OVERLAP_DEPTHS[1]:g} m in front of "
+                f"both: is a camera turned away (R wrong, or R given the other way round)?",
+                path=path,
+            )
+
+
+def _check_camera_fits_image(camera: Camera, k_key: str, d_key: str, path: object) -> None:
+    K, width, height = camera.K, camera.width, camera.height
+    fx, fy, cx, cy = K[0, 0], K[1, 1], K[0, 2], K[1, 2]
+    size = f"{width}x{height}"
+    if not (0 <= cx <= width and 0 <= cy <= height):
+        raise DataError(
+            f"key '{k_key}': principal point ({cx:.1f}, {cy:.1f}) lies outside the {size} "
+            f"image: intrinsics for another image size?",
+            path=path,
+        )
+    off = PRINCIPAL_POINT_OFF_CENTRE
+    if abs(cx - width / 2) > off * width or abs(cy - height / 2) > off * height:
+        raise DataError(
+            f"key '{k_key}': principal point ({cx:.1f}, {cy:.1f}) is far from the centre of the "
+            f"{size} image ({width / 2:g}, {height / 2:g}): intrinsics for another image size "
+            f"(e.g. {2 * width}x{2 * height})?",
+            path=path,
+        )
+    fov = float(np.degrees(2 * np.arctan(width / (2 * fx))))
+    if not FOV_RANGE[0] <= fov <= FOV_RANGE[1]:
+        raise DataError(
+            f"key '{k_key}': fx = {fx:.4g} px gives a {fov:.3g} degree field of view on the "
+            f"{size} image: intrinsics for another image size, or not in pixels?",
+            path=path,
+        )
+    if not ASPECT_RANGE[0] <= fx / fy <= ASPECT_RANGE[1]:
+        raise DataError(
+            f"key '{k_key}': fx / fy = {fx / fy:.3g}: pixels are not that far from square",
+            path=path,
+        )
+    # The lens model must map the whole image one-to-one: the distorted radius reached where
+    # the model bends back must cover the image's farthest corner.
+    limit = camera.max_radius
+    if np.isfinite(limit):
+        corners = np.array([[0, 0], [width, 0], [0, height], [width, height]], dtype=np.float64)
+        normalised = (corners - [cx, cy]) / [fx, fy]
+        corner_radius = float(np.max(np.hypot(normalised[:, 0], normalised[:, 1])))
+        reached = _distorted_radius(camera.D, limit)
+        if reached < corner_radius:
+            raise DataError(
+                f"key '{d_key}': the distortion does not invert within the image (the lens "
+                f"model folds back {100 * reached / corner_radius:.0f} % of the way to the "
+                f"corners): absurd coefficients, or coefficients of another camera model?",
+                path=path,
+            )
+
+
+def _distorted_radius(D: np.ndarray, r: float) -> float:
+    """Normalised radius after radial distortion of the undistorted radius ``r``."""
+    k = np.zeros(8)
+    k[: min(8, D.size)] = D[:8]
+    r2 = r * r
+    num = 1 + r2 * (k[0] + r2 * (k[1] + r2 * k[4]))
+    den = 1 + r2 * (k[5] + r2 * (k[6] + r2 * k[7]))
+    return float(r * num / den)
+
+
+def _views_overlap(rig: Rig, index: int) -> bool:
+    """Some point in front of camera 1 and inside its image is inside camera ``index``'s image
+    and in front of it (pinhole: distortion does not decide whether views overlap)."""
+    camera = rig.cameras[0]
+    u, v = np.meshgrid(np.linspace(0, camera.width, 17), np.linspace(0, camera.height, 13))
+    rays = np.linalg.inv(camera.K) @ np.stack([u.ravel(), v.ravel(), np.ones(u.size)])
+    depths = np.geomspace(*OVERLAP_DEPTHS, 25)
+    points = (rays[:, :, None] * depths[None, None, :]).reshape(3, -1)  # z = depth
+    other = rig.cameras[index]
+    in_other = rig.R[index] @ points + rig.T[index].reshape(3, 1)
+    z = in_other[2]
+    front = z > 0.05
+    if not np.any(front):
+        return False
+    pixels = other.K @ (in_other[:, front] / z[front])
+    inside = (
+        (pixels[0] >= 0)
+        & (pixels[0] <= other.width)
+        & (pixels[1] >= 0)
+        & (pixels[1] <= other.height)
+    )
+    return bool(np.any(inside))
+
+
+# ----------------------------------------------------------------------------------------------
 # writing
 
 
@@ -311,6 +442,7 @@ def validate_rig(rig: Rig, path: str | os.PathLike[str] | None = None) -> None:
                 f"key '{r_key}' or '{t_key}' contains NaN or infinite values", path=where
             )
         check_rotation(rig.R[index], r_key, where)
+    check_rig_sanity(rig, where)
 
 
 def _extrinsic_keys(number: int) -> tuple[str, str]:
@@ -328,29 +460,31 @@ def write_calibration(path: str | os.PathLike[str], rig: Rig) -> None:
     validate_rig(rig, path)
     if not (np.allclose(rig.R[0], np.eye(3)) and np.allclose(rig.T[0], 0.0)):
         rig = rig.subset(range(rig.n_cameras))
+    from cuetrack.io.atomic import atomic_path
+
     # FileStorage picks the format from the extension: keep ".yml" on the temporary name.
-    tmp = path.with_name(f".{path.stem}.{os.getpid()}.tmp.yml")
     try:
-        storage = cv2.FileStorage(str(tmp), cv2.FILE_STORAGE_WRITE | cv2.FILE_STORAGE_FORMAT_YAML)
-        try:
-            storage.write("image_width", int(rig.cameras[0].width))
-            storage.write("image_height", int(rig.cameras[0].height))
-            for index, camera in enumerate(rig.cameras):
-                number = index + 1
-                storage.write(f"K{number}", np.asarray(camera.K, dtype=np.float64))
-                storage.write(f"D{number}", np.asarray(camera.D, dtype=np.float64).reshape(1, -1))
-            for index in range(1, rig.n_cameras):
-                r_key, t_key = _extrinsic_keys(index + 1)
-                storage.write(r_key, np.asarray(rig.R[index], dtype=np.float64))
-                storage.write(t_key, np.asarray(rig.T[index], dtype=np.float64).reshape(3, 1))
-        finally:
-            storage.release()
-        os.replace(tmp, path)
-    except (cv2.error, SystemError, OSError) as exc:
+        with atomic_path(path, suffix=".yml") as tmp:
+            storage = cv2.FileStorage(
+                str(tmp), cv2.FILE_STORAGE_WRITE | cv2.FILE_STORAGE_FORMAT_YAML
+            )
+            try:
+                storage.write("image_width", int(rig.cameras[0].width))
+                storage.write("image_height", int(rig.cameras[0].height))
+                for index, camera in enumerate(rig.cameras):
+                    number = index + 1
+                    storage.write(f"K{number}", np.asarray(camera.K, dtype=np.float64))
+                    storage.write(
+                        f"D{number}", np.asarray(camera.D, dtype=np.float64).reshape(1, -1)
+                    )
+                for index in range(1, rig.n_cameras):
+                    r_key, t_key = _extrinsic_keys(index + 1)
+                    storage.write(r_key, np.asarray(rig.R[index], dtype=np.float64))
+                    storage.write(t_key, np.asarray(rig.T[index], dtype=np.float64).reshape(3, 1))
+            finally:
+                storage.release()
+    except (cv2.error, SystemError) as exc:
         raise DataError(f"cannot be written: {exc}", path=path) from None
-    finally:
-        if tmp.exists():
-            tmp.unlink()
 
 
 # ----------------------------------------------------------------------------------------------

@@ -5,6 +5,7 @@
     <sequence>/
       calibration.yml     required (cuetrack.io.calibration)
       left/  right/       images, any format cv2.imread reads, sorted by name, paired by position
+                          when both folders hold the same names, else by file name
                           (or two videos left.<ext>, right.<ext>)
       sequence.yml        optional: fps, name, description
       timestamps.csv      optional: frame,t (else t = frame / fps)
@@ -19,6 +20,7 @@ from __future__ import annotations
 
 import logging
 import os
+import re
 import warnings
 from collections.abc import Iterator
 from dataclasses import dataclass
@@ -33,6 +35,7 @@ from cuetrack.geometry.rig import Rig
 from cuetrack.interfaces import Frame
 from cuetrack.io.calibration import CALIBRATION_FILE, read_calibration
 from cuetrack.io.groundtruth import GROUNDTRUTH_FILE, GroundTruth, read_groundtruth
+from cuetrack.io.limits import check_image_pixels, image_size_from_header
 from cuetrack.io.sequence_meta import SEQUENCE_FILE, SequenceMeta, read_sequence_meta
 from cuetrack.io.timestamps import TIMESTAMPS_FILE, frame_times, read_timestamps
 
@@ -59,7 +62,15 @@ class SequenceWarning(UserWarning):
 
 
 def read_image(path: Path) -> np.ndarray | None:
-    """``(H, W, 3) uint8 BGR`` image (grey and 16-bit images converted), or None if unreadable."""
+    """``(H, W, 3) uint8 BGR`` image (grey and 16-bit images converted), or None if unreadable.
+
+    An image whose header announces more than :data:`~cuetrack.io.limits.MAX_IMAGE_PIXELS` is
+    not decoded (None).
+    """
+    try:
+        check_image_pixels(path)
+    except DataError:
+        return None
     try:
         image = cv2.imread(str(path), _IMREAD_FLAGS)
     except cv2.error:
@@ -76,7 +87,12 @@ def read_image(path: Path) -> np.ndarray | None:
 
 
 class _ImageFolder:
-    """The sorted image files of ``left/`` or ``right/``."""
+    """The sorted image files of ``left/`` or ``right/``.
+
+    :attr:`paths` is the frame order; :func:`_pair_by_name` may insert ``None`` where the other
+    camera has a frame this one lacks. :attr:`expected_size` (the calibrated ``(width,
+    height)``) lets an image of another size be refused from its header, before decoding.
+    """
 
     def __init__(self, folder: Path) -> None:
         self.folder = folder
@@ -89,20 +105,41 @@ class _ImageFolder:
             ),
             key=lambda p: p.name,
         )
+        self.paths: list[Path | None] = list(self.files)
         self.n_frames = len(self.files)
         self.fps: float | None = None
+        self.expected_size: tuple[int, int] | None = None
 
-    def first_image(self) -> tuple[np.ndarray | None, Path | None]:
+    def _header_size(self, path: Path) -> tuple[int, int] | None:
+        """The size in the header of ``path`` when it is not the calibrated one (the image is
+        then not decoded: a small file may decode into gigabytes); else None."""
+        size = image_size_from_header(path)
+        if size is not None and self.expected_size is not None and size != self.expected_size:
+            return size
+        return None
+
+    def first_image(self) -> tuple[np.ndarray | None, Path | None, tuple[int, int] | None]:
+        """``(image, path, header size)`` of the first readable image of the first few; the
+        header size is given (and the image None) when it is not the calibrated size."""
         for path in self.files[:_FIRST_READABLE_TRIES]:
+            size = self._header_size(path)
+            if size is not None:
+                return None, path, size
             image = read_image(path)
             if image is not None:
-                return image, path
-        return None, self.files[0] if self.files else None
+                return image, path, None
+        return None, self.files[0] if self.files else None, None
 
-    def frames(self) -> Iterator[tuple[np.ndarray | None, str]]:
-        """Yield ``(image or None, where)`` per frame; ``where`` is the file's path."""
-        for path in self.files:
-            yield read_image(path), str(path)
+    def frames(self) -> Iterator[tuple[np.ndarray | None, str, tuple[int, int] | None]]:
+        """Yield ``(image or None, where, header size)`` per frame; ``where`` is the file's path
+        (empty for a frame this camera lacks, which :class:`SequenceFolder` warned about once);
+        the header size as in :meth:`first_image`."""
+        for path in self.paths:
+            if path is None:
+                yield None, "", None
+                continue
+            size = self._header_size(path)
+            yield (read_image(path) if size is None else None), str(path), size
 
 
 class _Video:
@@ -130,16 +167,16 @@ class _Video:
             raise DataError("cannot be opened as a video", path=self.file)
         return capture
 
-    def first_image(self) -> tuple[np.ndarray | None, Path | None]:
+    def first_image(self) -> tuple[np.ndarray | None, Path | None, tuple[int, int] | None]:
         capture = self._open()
         try:
             ok, image = capture.read()
         finally:
             capture.release()
-        return (image if ok else None), self.file
+        return (image if ok else None), self.file, None
 
-    def frames(self) -> Iterator[tuple[np.ndarray | None, str]]:
-        """Yield ``(image, where)`` per decoded frame; stops where decoding stops."""
+    def frames(self) -> Iterator[tuple[np.ndarray | None, str, tuple[int, int] | None]]:
+        """Yield ``(image, where, None)`` per decoded frame; stops where decoding stops."""
         capture = self._open()
         try:
             index = 0
@@ -149,7 +186,7 @@ class _Video:
                     return
                 if image.ndim == 2:
                     image = cv2.cvtColor(image, cv2.COLOR_GRAY2BGR)
-                yield image, f"{self.file} (frame {index})"
+                yield image, f"{self.file} (frame {index})", None
                 index += 1
         finally:
             capture.release()
@@ -195,6 +232,7 @@ class _Layout:
     timestamps: np.ndarray
     groundtruth: GroundTruth | None
     grey_images: tuple[tuple[str, str], ...] = ()  # (label, first image) of grey cameras
+    unpaired: tuple[str, ...] = ()  # frames one camera lacks (paired by name), described
 
 
 def _open_layout(path: Path) -> _Layout:
@@ -214,6 +252,12 @@ def _open_layout(path: Path) -> _Layout:
         )
         rig = rig.subset([0, 1])
     streams = (_find_stream(path, CAMERA_NAMES[0]), _find_stream(path, CAMERA_NAMES[1]))
+    for stream, camera in zip(streams, rig.cameras):
+        if isinstance(stream, _ImageFolder):
+            stream.expected_size = (camera.width, camera.height)
+    unpaired: tuple[str, ...] = ()
+    if isinstance(streams[0], _ImageFolder) and isinstance(streams[1], _ImageFolder):
+        unpaired = _pair_by_name(streams[0], streams[1], path)
     counts = [s.n_frames for s in streams]
     both_videos = all(isinstance(s, _Video) for s in streams)
     if counts[0] != counts[1] and not both_videos:
@@ -272,18 +316,91 @@ def _open_layout(path: Path) -> _Layout:
             path=truth_path,
         )
     return _Layout(
-        path, rig, streams, n_frames, counts[0] != counts[1], meta, fps, times, truth, grey
+        path,
+        rig,
+        streams,
+        n_frames,
+        counts[0] != counts[1],
+        meta,
+        fps,
+        times,
+        truth,
+        grey,
+        unpaired,
     )
+
+
+def _frame_keys(files: list[Path]) -> list[str]:
+    return [p.stem for p in files]
+
+
+def _number_keys(files: list[Path]) -> list[str] | None:
+    """The last group of digits of each name (``L_0012.png`` -> ``12``), if every name has one
+    and they are unique."""
+    keys = []
+    for p in files:
+        digits = re.findall(r"\d+", p.stem)
+        if not digits:
+            return None
+        keys.append(str(int(digits[-1])))
+    return keys if len(set(keys)) == len(keys) else None
+
+
+def _pair_by_name(left: _ImageFolder, right: _ImageFolder, path: Path) -> tuple[str, ...]:
+    """Pair the two folders' images by file name when their names differ.
+
+    Same names (the usual case): position and name agree, nothing changes. Otherwise, when the
+    names (or, failing that, the numbers in them: ``L_0012.png`` with ``R_0012.png``) overlap,
+    frames are the union of the names in sorted order and a camera lacking a frame gets
+    ``None`` there. Returns one description per camera lacking frames (empty when nothing was
+    missing); the streams' ``paths`` and ``n_frames`` are updated.
+    """
+    keys_l, keys_r = _frame_keys(left.files), _frame_keys(right.files)
+    if keys_l == keys_r:
+        return ()
+    if not set(keys_l) & set(keys_r):
+        numbers_l, numbers_r = _number_keys(left.files), _number_keys(right.files)
+        if numbers_l is None or numbers_r is None or numbers_l == numbers_r:
+            return ()  # no names in common: pair by position (formats.md)
+        if not set(numbers_l) & set(numbers_r):
+            return ()
+        keys_l, keys_r = numbers_l, numbers_r
+    if len(set(keys_l)) != len(keys_l) or len(set(keys_r)) != len(keys_r):
+        return ()  # the same stem twice (000001.png and 000001.jpg): leave it to position
+    by_l, by_r = dict(zip(keys_l, left.files)), dict(zip(keys_r, right.files))
+    order = {k: i for i, k in enumerate(sorted(set(keys_l) | set(keys_r), key=_natural))}
+    keys = sorted(order, key=order.__getitem__)
+    left.paths = [by_l.get(k) for k in keys]
+    right.paths = [by_r.get(k) for k in keys]
+    left.n_frames = right.n_frames = len(keys)
+    notes = []
+    for stream, other in ((left, right), (right, left)):
+        lacking = [
+            (i, other_path.name)
+            for i, (mine, other_path) in enumerate(zip(stream.paths, other.paths))
+            if mine is None and other_path is not None
+        ]
+        if lacking:
+            names = ", ".join(f"{name} (frame {i})" for i, name in lacking[:5])
+            more = f" and {len(lacking) - 5} more" if len(lacking) > 5 else ""
+            notes.append(f"{stream.label} lacks {names}{more}")
+    return tuple(notes)
+
+
+def _natural(key: str) -> tuple[int, int | str]:
+    return (0, int(key)) if key.isdigit() else (1, key)
 
 
 def _check_first_image(stream: _ImageFolder | _Video, camera: Camera, folder: Path) -> str | None:
     """DataError unless the first image reads and has the calibrated size; returns its path
     if it is grey (three equal channels once read as BGR), else None."""
-    image, where = stream.first_image()
-    if image is None:
+    image, where, header_size = stream.first_image()
+    if image is not None:
+        header_size = (image.shape[1], image.shape[0])
+    if header_size is None:
         raise DataError("cannot be read as an image (first frame)", path=where)
-    height, width = image.shape[:2]
-    if (width, height) != (camera.width, camera.height):
+    width, height = header_size
+    if image is None or (width, height) != (camera.width, camera.height):
         raise DataError(
             f"image is {width}x{height} but {CALIBRATION_FILE} says {camera.width}x{camera.height}",
             path=where,
@@ -350,6 +467,13 @@ class SequenceFolder:
                 SequenceWarning,
                 stacklevel=2,
             )
+        if layout.unpaired:  # the folders' names differ: paired by name, not by position
+            warnings.warn(
+                f"{self.path}: left/ and right/ hold different frames, paired by file name: "
+                f"{'; '.join(layout.unpaired)}; those frames have one camera",
+                SequenceWarning,
+                stacklevel=2,
+            )
         if layout.grey_images:  # one warning for the sequence, naming the first grey image
             labels = " and ".join(label for label, _ in layout.grey_images)
             warnings.warn(
@@ -386,20 +510,28 @@ class SequenceFolder:
                             stacklevel=2,
                         )
                         return
-                    images.append(self._usable(*item, camera))
+                    image, where, header_size = item
+                    if image is None and not where:
+                        images.append(None)  # a frame this camera lacks (warned once)
+                    else:
+                        images.append(self._usable(image, where, camera, header_size))
                 yield Frame(index, float(self.timestamps[index]), tuple(images))
         finally:
             for reader in readers:
                 reader.close()
 
-    def _usable(self, image: np.ndarray | None, where: str, camera: Camera) -> np.ndarray | None:
-        if image is None:
+    def _usable(
+        self,
+        image: np.ndarray | None,
+        where: str,
+        camera: Camera,
+        header_size: tuple[int, int] | None = None,
+    ) -> np.ndarray | None:
+        size = header_size if image is None else (image.shape[1], image.shape[0])
+        if size is None:
             problem = "cannot be read as an image"
-        elif image.shape[:2] != (camera.height, camera.width):
-            problem = (
-                f"is {image.shape[1]}x{image.shape[0]}, calibration says "
-                f"{camera.width}x{camera.height}"
-            )
+        elif size != (camera.width, camera.height):
+            problem = f"is {size[0]}x{size[1]}, calibration says {camera.width}x{camera.height}"
         else:
             return image
         self.skipped_images += 1
@@ -428,12 +560,17 @@ def check_sequence(path: str | os.PathLike[str]) -> None:
         )
     for stream, camera in zip(layout.streams, layout.rig.cameras):
         count = 0
-        for image, where in stream.frames():
-            if image is None:
+        for image, where, header_size in stream.frames():
+            if image is None and not where:
+                raise DataError(f"{stream.label} lacks frame {count}", path=layout.path)
+            if image is not None:
+                header_size = (image.shape[1], image.shape[0])
+            if header_size is None:
                 raise DataError("cannot be read as an image", path=where)
-            if image.shape[:2] != (camera.height, camera.width):
+            width, height = header_size
+            if image is None or (width, height) != (camera.width, camera.height):
                 raise DataError(
-                    f"image is {image.shape[1]}x{image.shape[0]} but {CALIBRATION_FILE} says "
+                    f"image is {width}x{height} but {CALIBRATION_FILE} says "
                     f"{camera.width}x{camera.height}",
                     path=where,
                 )

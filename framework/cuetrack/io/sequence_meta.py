@@ -50,6 +50,11 @@ def read_sequence_meta(path: str | os.PathLike[str]) -> SequenceMeta:
             raise DataError(f"key 'fps' must be a number, got {fps!r}", path=path)
         if not (math.isfinite(fps) and fps > 0):
             raise DataError(f"key 'fps' must be positive and finite, got {fps!r}", path=path)
+        if not 1.0 <= fps <= 500.0:
+            hint = "milliseconds per frame?" if fps < 1 else "not frames per second?"
+            raise DataError(
+                f"key 'fps' is {fps!r}, outside 1-500 frames per second: {hint}", path=path
+            )
         fps = float(fps)
     texts = {}
     for key in ("name", "description"):

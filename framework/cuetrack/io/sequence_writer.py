@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import math
 import os
-import shutil
 from collections.abc import Sequence
 from concurrent.futures import Future, ThreadPoolExecutor
 from pathlib import Path
@@ -15,20 +14,27 @@ import numpy as np
 
 from cuetrack.errors import DataError
 from cuetrack.geometry.rig import Rig
-from cuetrack.io._csv import atomic_write_text
+from cuetrack.io.atomic import (
+    atomic_write_text,
+    discard,
+    partial_folder,
+    replace_folder,
+    write_error,
+)
 from cuetrack.io.calibration import CALIBRATION_FILE, validate_rig, write_calibration
 from cuetrack.io.groundtruth import GROUNDTRUTH_FILE, groundtruth_csv
 from cuetrack.io.sequence import CAMERA_NAMES
 from cuetrack.io.sequence_meta import SEQUENCE_FILE, SequenceMeta, write_sequence_meta
 from cuetrack.io.timestamps import TIMESTAMPS_FILE, timestamps_csv
 
-# What a previous sequence in the folder consists of (removed by overwrite=True).
+# What a previous sequence in the folder may consist of (replaced by overwrite=True).
 _SEQUENCE_ENTRIES = (
     *CAMERA_NAMES,
     CALIBRATION_FILE,
     SEQUENCE_FILE,
     TIMESTAMPS_FILE,
     GROUNDTRUTH_FILE,
+    "visibility.csv",  # the simulator's sidecar
 )
 
 
@@ -36,17 +42,23 @@ class SequenceWriter:
     """Write frames into a new sequence folder that :class:`~cuetrack.io.sequence.SequenceFolder`
     reads.
 
-    ``calibration.yml`` and ``sequence.yml`` are written when the writer is created, each image
-    when it is given (``left/000000.png``, ...), ``timestamps.csv`` and ``groundtruth.csv`` on
-    :meth:`close` (also when a ``with`` block ends by an exception, so an interrupted recording is
-    still a readable sequence of the frames written so far).
+    Everything is written into a temporary folder beside ``path``
+    (``<name>.partial-XXXXXXXX``, :mod:`cuetrack.io.atomic`): ``calibration.yml`` and
+    ``sequence.yml`` when the writer is created, each image when it is given
+    (``left/000000.png``, ...), ``timestamps.csv`` and ``groundtruth.csv`` on :meth:`close`,
+    which then swaps the folder into place. An earlier sequence at ``path`` is replaced only by
+    a complete one; a run killed before leaves it intact, and its own frames in the partial
+    folder. A ``with`` block that ends by an exception leaves the partial folder (a readable
+    sequence of the frames so far) and ``path`` untouched, unless ``commit_on_error`` (a live
+    recording keeps what it recorded, whatever ends the session).
 
     Parameters
     ----------
     path : path-like
         Folder to create. An existing non-empty folder is refused unless ``overwrite``; then the
-        previous sequence's files (left/, right/, calibration.yml, sequence.yml, timestamps.csv,
-        groundtruth.csv) are removed first.
+        previous sequence (left/, right/, calibration.yml, sequence.yml, timestamps.csv,
+        groundtruth.csv, visibility.csv, videos) is replaced when the new one is complete, and
+        any other file in the folder (a user's notes) is moved into the new folder.
     rig : Rig
         Two cameras (left = camera 0); images must have their sizes.
     fps : float
@@ -58,6 +70,15 @@ class SequenceWriter:
         File extension of the images: ``png`` (lossless, default), ``jpg``, ``bmp``, ...
     png_compression : int
         0 (fast, big) .. 9 (slow, small); OpenCV's default is 3.
+    commit_on_error : bool
+        Swap the partial folder into place also when the ``with`` block raises.
+
+    Attributes
+    ----------
+    path : Path
+        The target folder.
+    folder : Path
+        Where files are written now (the partial folder until :meth:`close`, then ``path``).
     """
 
     def __init__(
@@ -71,6 +92,7 @@ class SequenceWriter:
         overwrite: bool = False,
         image_format: str = "png",
         png_compression: int = 3,
+        commit_on_error: bool = False,
     ) -> None:
         self.path = Path(path)
         if rig.n_cameras != 2:
@@ -87,16 +109,26 @@ class SequenceWriter:
         self._params = (
             [cv2.IMWRITE_PNG_COMPRESSION, int(png_compression)] if self._suffix == ".png" else []
         )
-        self._prepare_folder(overwrite)
-        write_calibration(self.path / CALIBRATION_FILE, rig)
-        write_sequence_meta(self.path / SEQUENCE_FILE, SequenceMeta(self.fps, name, description))
+        self.commit_on_error = bool(commit_on_error)
+        self._check_target(overwrite)
+        self.folder = partial_folder(self.path)
+        try:
+            for camera in CAMERA_NAMES:
+                (self.folder / camera).mkdir()
+            write_calibration(self.folder / CALIBRATION_FILE, rig)
+            write_sequence_meta(
+                self.folder / SEQUENCE_FILE, SequenceMeta(self.fps, name, description)
+            )
+        except BaseException:
+            discard(self.folder)
+            raise
         self._times: list[float] = []
         self._truth: dict[int, tuple[np.ndarray, float]] = {}
         self._closed = False
         self._pool = ThreadPoolExecutor(max_workers=2, thread_name_prefix="sequence-writer")
         self._pending: list[Future[None]] = []
 
-    def _prepare_folder(self, overwrite: bool) -> None:
+    def _check_target(self, overwrite: bool) -> None:
         if self.path.exists() and not self.path.is_dir():
             raise DataError("exists and is not a folder", path=self.path)
         if self.path.is_dir() and any(self.path.iterdir()):
@@ -105,16 +137,10 @@ class SequenceWriter:
                     "output folder exists and is not empty; choose another or overwrite it (overwrite=true)",
                     path=self.path,
                 )
-            for entry in _SEQUENCE_ENTRIES:
-                target = self.path / entry
-                if target.is_dir():
-                    shutil.rmtree(target)
-                elif target.exists():
-                    target.unlink()
-            for video in (p for name in CAMERA_NAMES for p in self.path.glob(f"{name}.*")):
-                video.unlink()
-        for name in CAMERA_NAMES:
-            (self.path / name).mkdir(parents=True, exist_ok=True)
+        try:
+            self.path.parent.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise write_error(exc, self.path.parent) from None
 
     @property
     def n_frames(self) -> int:
@@ -160,7 +186,7 @@ class SequenceWriter:
         self._pending = [
             self._pool.submit(
                 self._write_image,
-                self.path / name / f"{frame_index:06d}{self._suffix}",
+                self.folder / name / f"{frame_index:06d}{self._suffix}",
                 np.ascontiguousarray(image),
             )
             for image, name in zip(images, CAMERA_NAMES)
@@ -170,11 +196,20 @@ class SequenceWriter:
 
     def _write_image(self, target: Path, image: np.ndarray) -> None:
         try:
-            ok = cv2.imwrite(str(target), image, self._params)
+            ok, encoded = cv2.imencode(self._suffix, image, self._params)
         except cv2.error as exc:
             raise DataError(f"cannot be written: {exc}", path=target) from None
         if not ok:
             raise DataError("cannot be written", path=target)
+        try:  # written here (not by cv2.imwrite) so that a full disk is an error, not a False
+            target.write_bytes(encoded.tobytes())
+        except OSError as exc:
+            raise write_error(exc, target) from None
+
+    def flush(self) -> None:
+        """Wait until every image given so far is on disk (in :attr:`folder`)."""
+        pending, self._pending = self._pending, []
+        self._wait(pending)
 
     @staticmethod
     def _wait(futures: list[Future[None]]) -> None:
@@ -193,8 +228,9 @@ class SequenceWriter:
             raise ValueError(f"frame {frame}: radius must be positive, got {radius}")
         self._truth[int(frame)] = (point, radius)
 
-    def close(self) -> None:
-        """Write ``timestamps.csv`` (and ``groundtruth.csv`` if any truth was given). Idempotent."""
+    def close(self, commit: bool = True) -> None:
+        """Write ``timestamps.csv`` (and ``groundtruth.csv`` if any truth was given) and, with
+        ``commit``, swap the folder into place at :attr:`path`. Idempotent."""
         if self._closed:
             return
         self._closed = True
@@ -202,13 +238,32 @@ class SequenceWriter:
             self._wait(self._pending)
         finally:
             self._pool.shutdown(wait=True)
-        atomic_write_text(self.path / TIMESTAMPS_FILE, timestamps_csv(self._times))
-        # Truth of frames never written (an interrupted run) would not read back: drop it.
-        frames = sorted(f for f in self._truth if 0 <= f < self.n_frames)
-        if frames:
-            xyz = np.array([self._truth[f][0] for f in frames])
-            radii = np.array([self._truth[f][1] for f in frames])
-            atomic_write_text(self.path / GROUNDTRUTH_FILE, groundtruth_csv(frames, xyz, radii))
+            atomic_write_text(self.folder / TIMESTAMPS_FILE, timestamps_csv(self._times))
+            # Truth of frames never written (an interrupted run) would not read back: drop it.
+            frames = sorted(f for f in self._truth if 0 <= f < self.n_frames)
+            if frames:
+                xyz = np.array([self._truth[f][0] for f in frames])
+                radii = np.array([self._truth[f][1] for f in frames])
+                atomic_write_text(
+                    self.folder / GROUNDTRUTH_FILE, groundtruth_csv(frames, xyz, radii)
+                )
+        if commit:
+            self._carry_over_foreign_files()
+            replace_folder(self.folder, self.path)
+            self.folder = self.path
+
+    def _carry_over_foreign_files(self) -> None:
+        """Move what is not a sequence's in the old folder (a user's notes) into the new one, so
+        the swap replaces the old sequence only."""
+        if not self.path.is_dir():
+            return
+        for entry in sorted(self.path.iterdir()):
+            if entry.name in _SEQUENCE_ENTRIES or entry.stem in CAMERA_NAMES:
+                continue  # left.mp4, right.avi: the old sequence's videos
+            try:
+                os.rename(entry, self.folder / entry.name)
+            except OSError as exc:
+                raise write_error(exc, entry) from None
 
     def __enter__(self) -> SequenceWriter:
         return self
@@ -219,4 +274,4 @@ class SequenceWriter:
         exc: BaseException | None,
         traceback: TracebackType | None,
     ) -> None:
-        self.close()
+        self.close(commit=exc_type is None or self.commit_on_error)

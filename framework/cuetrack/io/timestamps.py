@@ -60,7 +60,37 @@ def read_timestamps(path: str | os.PathLike[str]) -> np.ndarray:
                 f"t={format_number(times[k - 1])} of frame {k - 1}",
                 path=path,
             )
+    check_frame_rate(times, path)
     return times
+
+
+#: Plausible frame rates (frames per second) of a recorded sequence, and the largest median step.
+FPS_RANGE = (1.0, 500.0)
+
+
+def check_frame_rate(times: Sequence[float] | np.ndarray, path: str | os.PathLike[str]) -> None:
+    """DataError unless the median step of ``times`` (seconds) is a plausible frame rate
+    (1-500 fps): times in milliseconds look like a median step of 33 s."""
+    times = np.asarray(times, dtype=np.float64).reshape(-1)
+    if times.size < 2:
+        return
+    step = float(np.median(np.diff(times)))
+    if not step > 0:
+        return  # the order checks report it
+    fps = 1.0 / step
+    if fps < FPS_RANGE[0]:
+        raise DataError(
+            f"median step between frames is {step:.4g} s ({fps:.3g} fps, below "
+            f"{FPS_RANGE[0]:g} fps): are the times in milliseconds? t must be in seconds",
+            path=path,
+        )
+    if fps > FPS_RANGE[1]:
+        raise DataError(
+            f"median step between frames is {step:.4g} s ({fps:.4g} fps, above "
+            f"{FPS_RANGE[1]:g} fps): are the times in minutes or hours, or frame numbers "
+            f"scaled? t must be in seconds",
+            path=path,
+        )
 
 
 def check_timestamps(times: Sequence[float] | np.ndarray, path: str | os.PathLike[str]) -> None:
@@ -79,6 +109,7 @@ def check_timestamps(times: Sequence[float] | np.ndarray, path: str | os.PathLik
             f"{format_number(times[k - 1])} of frame {k - 1}",
             path=path,
         )
+    check_frame_rate(times, path)
 
 
 def timestamps_csv(times: Sequence[float] | np.ndarray) -> str:

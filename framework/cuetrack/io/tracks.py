@@ -7,6 +7,7 @@ also takes files of other tools with just ``frame,t,x,y,z`` and empty cells for 
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import math
 import os
@@ -20,6 +21,7 @@ import numpy as np
 from cuetrack.errors import DataError
 from cuetrack.interfaces import Estimate
 from cuetrack.io._csv import format_number, parse_float, parse_int, read_table
+from cuetrack.io.atomic import commit, discard, partial_file, write_error
 
 TRACK_COLUMNS = ("frame", "t", "x", "y", "z", "vx", "vy", "vz", "r", "state", "n_eff")
 REQUIRED_COLUMNS = ("frame", "t", "x", "y", "z")
@@ -28,10 +30,15 @@ TEXT_COLUMNS = frozenset({"state"})
 
 
 class TracksWriter:
-    """Write ``tracks.csv`` row by row; every row is flushed, so an interrupted run leaves a
-    readable file.
+    """Write ``tracks.csv`` row by row, beside the target under a temporary name, and rename it
+    into place when the run is complete.
 
-    Use as a context manager::
+    Rows go to ``<name>.partial-XXXXXXXX`` (:mod:`cuetrack.io.atomic`), every row flushed;
+    :meth:`commit` renames that file to ``path``. So an earlier file at ``path`` is replaced
+    only by a complete one: a run killed or interrupted leaves it as it was, and the rows so far
+    under the ``.partial-`` name (:attr:`partial_path`).
+
+    Use as a context manager (a block that ends normally commits)::
 
         with TracksWriter(out / "tracks.csv", extra_columns=["likelihood"]) as tracks:
             for frame in source:
@@ -44,8 +51,13 @@ class TracksWriter:
     extra_columns : sequence of str
         Columns after the standard ones, filled from ``Estimate.extra[name]`` (``nan`` if absent).
     exclusive : bool
-        Refuse (DataError) to replace a file that exists when the writer opens, even one that
+        Refuse (DataError) to replace a file that exists when the writer commits, even one that
         appeared after the caller checked (two runs sharing a run folder).
+
+    Attributes
+    ----------
+    partial_path : Path or None
+        The temporary file while rows are written (and after :meth:`close` without commit).
     """
 
     def __init__(
@@ -63,20 +75,21 @@ class TracksWriter:
             raise ValueError(f"extra columns repeat a column: {list(self.extra_columns)}")
         self._handle: IO[str] | None = None
         self._writer: Any = None  # a csv.writer
+        self.partial_path: Path | None = None
         self.n_rows = 0
 
     def open(self) -> TracksWriter:
+        if self.exclusive and self.path.exists():
+            raise DataError("exists; not overwritten", path=self.path)
+        self.partial_path = partial_file(self.path)
         try:
-            self._handle = self.path.open(
-                "x" if self.exclusive else "w", newline="", encoding="utf-8"
-            )
-        except FileExistsError:
-            raise DataError("exists; not overwritten", path=self.path) from None
+            self._handle = self.partial_path.open("w", newline="", encoding="utf-8")
+            self._writer = csv.writer(self._handle, lineterminator="\n")
+            self._writer.writerow([*TRACK_COLUMNS, *self.extra_columns])
+            self._handle.flush()
         except OSError as exc:
-            raise DataError(f"cannot be written: {exc.strerror}", path=self.path) from None
-        self._writer = csv.writer(self._handle, lineterminator="\n")
-        self._writer.writerow([*TRACK_COLUMNS, *self.extra_columns])
-        self._handle.flush()
+            self.close()
+            raise write_error(exc, self.path) from None
         return self
 
     def write(self, frame_index: int, timestamp: float, estimate: Estimate) -> None:
@@ -89,15 +102,47 @@ class TracksWriter:
         cells = [str(int(frame_index)), *(format_number(v) for v in numbers)]
         cells += [str(estimate.state), format_number(estimate.n_eff)]
         cells += [format_number(estimate.extra.get(c, math.nan)) for c in self.extra_columns]
-        self._writer.writerow(cells)  # type: ignore[union-attr]
-        self._handle.flush()  # type: ignore[union-attr]
+        try:
+            self._writer.writerow(cells)  # type: ignore[union-attr]
+            self._handle.flush()  # type: ignore[union-attr]
+        except OSError as exc:
+            raise write_error(exc, self.path) from None
         self.n_rows += 1
 
-    def close(self) -> None:
-        if self._handle is not None:
+    def commit(self) -> Path:
+        """Finish the file (the header alone if no row was written) and rename it to ``path``."""
+        if self._handle is None:
+            self.open()
+        assert self._handle is not None and self.partial_path is not None
+        try:
+            self._handle.flush()
+            os.fsync(self._handle.fileno())
             self._handle.close()
+        except OSError as exc:
+            raise write_error(exc, self.path) from None
+        finally:
             self._handle = None
             self._writer = None
+        try:
+            commit(self.partial_path, self.path, overwrite=not self.exclusive)
+        except DataError:
+            discard(self.partial_path)
+            self.partial_path = None
+            raise
+        self.partial_path = None
+        return self.path
+
+    def close(self) -> None:
+        """Close without committing: the rows so far stay in :attr:`partial_path` (a file
+        without rows is removed). Nothing to do after :meth:`commit`."""
+        if self._handle is not None:
+            with contextlib.suppress(OSError):
+                self._handle.close()
+            self._handle = None
+            self._writer = None
+        if self.partial_path is not None and self.n_rows == 0:
+            discard(self.partial_path)
+            self.partial_path = None
 
     def __enter__(self) -> TracksWriter:
         return self.open()
@@ -108,7 +153,10 @@ class TracksWriter:
         exc: BaseException | None,
         traceback: TracebackType | None,
     ) -> None:
-        self.close()
+        if exc_type is None:
+            self.commit()
+        else:
+            self.close()
 
 
 def read_tracks(path: str | os.PathLike[str]) -> dict[str, np.ndarray]:

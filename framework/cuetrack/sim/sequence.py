@@ -115,13 +115,15 @@ def render_sequence(
                 if on_frame is not None:
                     on_frame(index, rendered)
                 bar.update(1)
+            # Into the writer's partial folder: the sequence is swapped into place complete.
+            writer.flush()
+            for path in missing:
+                (writer.folder / path.relative_to(out)).write_bytes(b"")
+            from cuetrack.io.atomic import atomic_write_text
+
+            atomic_write_text(writer.folder / VISIBILITY_FILE, "\n".join(rows) + "\n")
     finally:
         bar.close()
-    for path in missing:
-        path.write_bytes(b"")
-    from cuetrack.io._csv import atomic_write_text
-
-    atomic_write_text(out / VISIBILITY_FILE, "\n".join(rows) + "\n")
     return out
 
 

@@ -144,25 +144,36 @@ class SkinModel:
 
     # -- files ---------------------------------------------------------------------------------
 
-    def save(self, path: str | Path) -> None:
-        """Write the model as ``.npz``: histogram, n_h, n_s, format_version, provenance."""
-        path = Path(path)
-        with open(path, "wb") as fh:  # a file object: np.savez would otherwise append ".npz"
-            np.savez_compressed(
-                fh,
-                histogram=self.histogram,
-                n_h=np.int64(self.n_h),
-                n_s=np.int64(self.n_s),
-                format_version=np.int64(FORMAT_VERSION),
-                provenance=np.str_(self.provenance),
-            )
+    def save(self, path: str | Path, *, overwrite: bool = True) -> None:
+        """Write the model as ``.npz``: histogram, n_h, n_s, format_version, provenance.
+
+        Written through a temporary file and a rename (:mod:`cuetrack.io.atomic`); with
+        ``overwrite=False`` an existing file is kept (DataError).
+        """
+        import io
+
+        from cuetrack.io.atomic import atomic_write_bytes
+
+        buffer = io.BytesIO()  # a file object: np.savez would otherwise append ".npz"
+        np.savez_compressed(
+            buffer,
+            histogram=self.histogram,
+            n_h=np.int64(self.n_h),
+            n_s=np.int64(self.n_s),
+            format_version=np.int64(FORMAT_VERSION),
+            provenance=np.str_(self.provenance),
+        )
+        atomic_write_bytes(path, buffer.getvalue(), overwrite=overwrite)
 
     @classmethod
     def load(cls, path: str | Path) -> SkinModel:
         """Read a model written by :meth:`save`; any problem is a one-line :class:`DataError`."""
+        from cuetrack.io.limits import check_archive_size
+
         path = Path(path)
         if not path.is_file():
             raise DataError("skin model file not found", path=path)
+        check_archive_size(path)  # before np.load: a small file may expand to gigabytes
         try:
             loaded = np.load(path, allow_pickle=False)
             if not isinstance(loaded, np.lib.npyio.NpzFile):

@@ -292,8 +292,14 @@ def render_overlay_video(
     out: str | os.PathLike[str],
     max_frames: int | None = None,
     progress: bool = True,
+    *,
+    overwrite: bool = True,
 ) -> Path:
     """Write the overlay video of ``source`` (a SequenceFolder) and its track (mp4v in ``out``).
+
+    The video is written beside ``out`` under a temporary name (:mod:`cuetrack.io.atomic`),
+    read back to check that it holds every frame (OpenCV's writer does not report a full disk),
+    and renamed to ``out``: an earlier video there is replaced only by a complete one.
 
     Parameters
     ----------
@@ -306,6 +312,8 @@ def render_overlay_video(
     max_frames : int, optional
     progress : bool
         Show a progress bar.
+    overwrite : bool
+        Replace an existing ``out`` (else DataError when it appeared meanwhile).
 
     Returns
     -------
@@ -314,32 +322,54 @@ def render_overlay_video(
     Raises
     ------
     DataError
-        The video cannot be opened for writing.
+        The video cannot be opened for writing, or does not read back complete.
     """
+    from cuetrack.io.atomic import atomic_path
     from cuetrack.progress import progress_bar
 
     out = Path(out)
     track = tracks if isinstance(tracks, TrackTable) else TrackTable.read(tracks)
     renderer = OverlayRenderer(source.rig, track, getattr(source, "groundtruth", None))
     fps = float(getattr(source, "fps", 15.0) or 15.0)
-    writer = cv2.VideoWriter(str(out), cv2.VideoWriter_fourcc(*"mp4v"), fps, renderer.size)
-    if not writer.isOpened():
-        raise DataError("cannot be opened for writing as an mp4v video", path=out)
     total = len(source) if hasattr(source, "__len__") else None
     if max_frames is not None and total is not None:
         total = min(total, int(max_frames))
-    try:
-        with progress_bar(
-            total=total, enabled=progress, desc=f"video {out.name}", unit="frame", leave=False
-        ) as bar:
-            for count, frame in enumerate(source):
-                if max_frames is not None and count >= max_frames:
-                    break
-                writer.write(renderer.render(frame))
-                bar.update()
-    finally:
-        writer.release()
+    with atomic_path(out, overwrite=overwrite) as partial:
+        writer = cv2.VideoWriter(str(partial), cv2.VideoWriter_fourcc(*"mp4v"), fps, renderer.size)
+        if not writer.isOpened():
+            raise DataError("cannot be opened for writing as an mp4v video", path=out)
+        written = 0
+        try:
+            with progress_bar(
+                total=total, enabled=progress, desc=f"video {out.name}", unit="frame", leave=False
+            ) as bar:
+                for count, frame in enumerate(source):
+                    if max_frames is not None and count >= max_frames:
+                        break
+                    writer.write(renderer.render(frame))
+                    written += 1
+                    bar.update()
+        finally:
+            writer.release()
+        _check_video_complete(partial, written, out)
     return out
+
+
+def _check_video_complete(path: Path, written: int, out: Path) -> None:
+    """DataError unless the video at ``path`` decodes ``written`` frames' worth of container."""
+    if written == 0:
+        return
+    capture = cv2.VideoCapture(str(path))
+    try:
+        count = int(capture.get(cv2.CAP_PROP_FRAME_COUNT)) if capture.isOpened() else 0
+    finally:
+        capture.release()
+    if count != written:
+        raise DataError(
+            f"cannot be written completely ({count} of {written} frames read back): is the "
+            f"disk full?",
+            path=out,
+        )
 
 
 def render_overlay_frames(source: Any, track: TrackTable) -> Iterator[tuple[int, np.ndarray]]:

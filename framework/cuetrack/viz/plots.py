@@ -31,10 +31,13 @@ def colour(index: int) -> str:
 
 
 def _save(fig: Figure, path: str | os.PathLike[str]) -> Path:
+    from cuetrack.io.atomic import atomic_path
+
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     FigureCanvasAgg(fig)
-    fig.savefig(path, dpi=110)
+    with atomic_path(path) as partial:  # a temporary name, renamed when the image is complete
+        fig.savefig(partial, dpi=110, format=path.suffix.lstrip(".") or "png")
     return path
 
 

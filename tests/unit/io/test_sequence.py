@@ -147,8 +147,20 @@ def test_empty_camera_folder(make_sequence):
         SequenceFolder(path)
 
 
-def test_different_frame_counts(make_sequence):
+def test_different_frame_counts_pair_by_name_with_a_warning(make_sequence):
     path = make_sequence(n_frames=3)
+    (path / "right" / "000002.png").unlink()
+    with pytest.warns(SequenceWarning, match=r"paired by file name: right/ lacks 000002.png"):
+        source = SequenceFolder(path)
+    frames = list(source)
+    assert len(frames) == 3 and frames[2].images[1] is None and frames[2].images[0] is not None
+    assert source.skipped_images == 0  # a frame the camera lacks is not an unreadable image
+
+
+def test_different_names_without_a_common_one_still_refused(make_sequence):
+    path = make_sequence(n_frames=3)
+    for p, name in zip(sorted((path / "right").iterdir())[:2], ("a.png", "b.png")):
+        p.rename(p.with_name(name))
     (path / "right" / "000002.png").unlink()
     with pytest.raises(
         DataError, match=r"seq: left/ has 3 frames but right/ has 2 \(frames pair by position\)"

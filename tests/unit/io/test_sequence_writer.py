@@ -79,8 +79,19 @@ def test_an_interrupted_recording_is_still_a_sequence(tmp_path, rig):
                 writer.write_truth(k + 1, [0, 0, 1])  # truth runs one frame ahead
                 if k == 2:
                     raise KeyboardInterrupt
-    source = SequenceFolder(path)
+    assert not path.exists()  # only a complete sequence is renamed into place
+    (partial,) = tmp_path.glob("out.partial-*")
+    source = SequenceFolder(partial)
     assert len(source) == 3 and source.groundtruth.frames.tolist() == [1, 2]
+
+
+def test_a_recording_that_commits_on_error_is_at_its_path(tmp_path, rig):
+    path = tmp_path / "out"
+    with pytest.raises(KeyboardInterrupt):
+        with SequenceWriter(path, rig, 10.0, commit_on_error=True) as writer:
+            writer.write(0, frame_images(0), 0.0)
+            raise KeyboardInterrupt
+    assert len(SequenceFolder(path)) == 1 and not list(tmp_path.glob("out.partial-*"))
 
 
 def test_grey_images_are_accepted(tmp_path, rig):

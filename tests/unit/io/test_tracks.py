@@ -49,8 +49,12 @@ def test_every_row_is_on_disk_before_close(tmp_path):
     with TracksWriter(path) as writer:
         for k, estimate in enumerate(estimates()[:2]):
             writer.write(k, 0.1 * k, estimate)
-        got = read_tracks(path)  # while the writer is still open
+        got = read_tracks(writer.partial_path)  # while the writer is still open
         assert got["frame"].tolist() == [0, 1] and got["z"][1] == 1.5
+        assert writer.partial_path.name.startswith("tracks.csv.partial-")
+        assert not path.exists()  # renamed into place when complete
+    assert read_tracks(path)["frame"].tolist() == [0, 1]
+    assert [p.name for p in tmp_path.iterdir()] == ["tracks.csv"]
 
 
 def test_reads_minimal_files_of_other_tools(tmp_path):
