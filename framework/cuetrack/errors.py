@@ -20,6 +20,12 @@ class CuetrackError(Exception):
         super().__init__(text)
 
 
+class SequenceWarning(UserWarning):
+    """A recoverable problem in a sequence: an unreadable image, a video shorter than its pair,
+    a frame rate that may be a unit mistake. Commands show it as one ``cuetrack: warning:``
+    line (re-exported by :mod:`cuetrack.io.sequence`)."""
+
+
 class ConfigError(CuetrackError):
     """A config value or name that cannot be used."""
 

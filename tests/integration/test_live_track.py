@@ -108,7 +108,8 @@ def test_ctrl_c_leaves_tracks_and_a_readable_recording(tmp_path):
     )
     try:
         deadline = time.monotonic() + 60
-        while not (record / "left" / "000005.png").exists():
+        # The recording goes to a temporary folder beside `record`, renamed when it ends.
+        while not any(tmp_path.glob(f"{record.name}.partial-*/left/000005.png")):
             assert proc.poll() is None and time.monotonic() < deadline, proc.communicate()
             time.sleep(0.05)
         proc.send_signal(signal.SIGINT)

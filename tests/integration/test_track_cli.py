@@ -107,7 +107,15 @@ def test_missing_key_and_wrong_shape(tmp_path):
 
 def test_frame_count_mismatch(tmp_path):
     seq = _sequence(tmp_path / "seq")
-    sorted((seq / "right").iterdir())[-1].unlink()
+    missing = sorted((seq / "right").iterdir())[-1]
+    missing.unlink()
+    # Same file names in both folders: paired by name, the frame without a partner named.
+    proc = _run(tmp_path, f"sequence={seq}", "tracker=triangulation_kalman")
+    assert proc.returncode == 0, proc.stderr
+    assert f"paired by file name: right/ lacks {missing.name}" in proc.stderr
+    # No name (nor number) in common: frames pair by position, so the counts must agree.
+    for letter, path in zip("abcdefghijklmnop", sorted((seq / "left").iterdir())):
+        path.rename(path.with_name(f"left_{letter}.png"))
     _one_line_error(_run(tmp_path, f"sequence={seq}"), "left", "right")
 
 

@@ -1,5 +1,9 @@
-"""Ctrl-C during ``cuetrack-track``: the rows written so far stay readable under a name that says
-they are partial (``tracks.csv.partial-XXXXXXXX``), and stderr says where."""
+"""Ctrl-C during ``cuetrack-track``: the rows written so far stay readable, and stderr says where.
+
+Rows are written beside the output under a temporary name: with no earlier output the rows so
+far are renamed into place at the interrupt; an earlier output is kept, and the new rows stay
+under the ``.partial-`` name.
+"""
 
 from __future__ import annotations
 
@@ -30,14 +34,70 @@ def long_sequence(path: Path) -> Path:
     return path
 
 
-def complete_rows(out: Path) -> int:
-    """Lines ended by a newline, header included, of the run's partial file beside ``out`` (0
-    if it does not exist yet)."""
+def complete_rows(path: Path, *, partial_only: bool = False) -> int:
+    """Lines ended by a newline, header included, of the run's partial file beside ``path``
+    (``<name>.partial-XXXXXXXX``), else of ``path`` unless ``partial_only`` (0 if none exists)."""
+    partials = sorted(path.parent.glob(f"{path.name}.partial-*"))
+    for candidate in [*partials, *([] if partial_only else [path])]:
+        try:
+            return candidate.read_text().count("\n")
+        except FileNotFoundError:  # renamed into place meanwhile
+            continue
+    return 0
+
+
+def interrupt_after_first_row(args: list[str], tmp_path: Path, out: Path, partial_only: bool):  # type: ignore[no-untyped-def]
+    """Run ``cuetrack-track args``, Ctrl-C once the run wrote a row: (proc, stdout, stderr)."""
+    proc = subprocess.Popen(
+        command("cuetrack-track", *args),
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env=environment(tmp_path / "runs"),
+        cwd=tmp_path,
+    )
     try:
-        (partial,) = out.parent.glob(f"{out.name}.partial-*")
-        return partial.read_text().count("\n")
-    except (ValueError, FileNotFoundError):
-        return 0
+        deadline = time.monotonic() + 120
+        while complete_rows(out, partial_only=partial_only) < 2:  # the header and a first row
+            assert proc.poll() is None, proc.communicate()
+            assert time.monotonic() < deadline, "no row written in 120 s"
+            time.sleep(0.02)
+        proc.send_signal(signal.SIGINT)  # what Ctrl-C in a terminal sends
+        stdout, stderr = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    return proc, stdout, stderr
+
+
+def partial_of(out: Path) -> Path:
+    """The run's temporary file beside ``out`` (``tracks.csv.partial-XXXXXXXX``), or a name that
+    does not exist yet."""
+    found = sorted(out.parent.glob(f"{out.name}.partial-*"))
+    return found[0] if found else out.with_name(f"{out.name}.partial-none")
+
+
+def test_ctrl_c_keeps_an_earlier_output_and_says_where_the_new_rows_are(tmp_path):
+    sequence = long_sequence(tmp_path / "long")
+    out = tmp_path / "tracks.csv"
+    out.write_text("frame,t,x,y,z\n0,0.0,1.0,2.0,3.0\n")  # an earlier, complete run
+    args = [
+        f"sequence={sequence}",
+        "tracker=triangulation_kalman",
+        f"output={out}",
+        "overwrite=true",
+    ]
+
+    proc, _, stderr = interrupt_after_first_row(args, tmp_path, out, partial_only=True)
+    assert proc.returncode == 130, stderr
+    assert out.read_text() == "frame,t,x,y,z\n0,0.0,1.0,2.0,3.0\n"  # not replaced by a part
+    partial = partial_of(out)
+    n_rows = len(read_tracks(partial)["frame"])
+    messages = [ln for ln in stderr.splitlines() if ln.startswith("cuetrack:")]
+    assert messages == [
+        f"cuetrack: interrupted; the {n_rows} rows so far are in {partial}; {out} untouched"
+    ]
 
 
 def test_ctrl_c_leaves_the_rows_so_far_readable_and_says_where(tmp_path):
@@ -69,14 +129,10 @@ def test_ctrl_c_leaves_the_rows_so_far_readable_and_says_where(tmp_path):
     assert "Traceback" not in stderr, stderr
     messages = [ln for ln in stderr.splitlines() if ln.startswith("cuetrack:")]
     assert len(messages) == 1, stderr
-    assert not out.exists()  # an interrupted run is never taken for a complete one
-    (partial,) = tmp_path.glob("tracks.csv.partial-*")
-    tracks = read_tracks(partial)
+    tracks = read_tracks(out)
     n_rows = len(tracks["frame"])
     assert 1 <= n_rows < N_FRAMES
-    assert messages[0] == (
-        f"cuetrack: interrupted; the {n_rows} rows so far are in {partial}; {out} not written"
-    )
+    assert messages[0] == f"cuetrack: interrupted; the {n_rows} rows so far are in {out}"
     assert list(tracks["frame"]) == list(range(n_rows))
-    assert partial.read_text().endswith("\n")  # the last row is complete
+    assert out.read_text().endswith("\n")  # the last row is complete
     assert "frames: " in stdout  # the summary of what was done

@@ -174,8 +174,6 @@ def _track(cfg: Any) -> None:
 
 
 def _track_into(cfg: Any, source: Any, out: Path) -> None:
-    import numpy as np
-
     from cuetrack.io.camera_health import CameraHealthConfig
     from cuetrack.io.rig_consistency import StereoConsistencyMonitor
     from cuetrack.io.sequence import SequenceWarning
@@ -198,7 +196,7 @@ def _track_into(cfg: Any, source: Any, out: Path) -> None:
 
     def on_estimate(frame: Any, estimate: Any) -> None:
         writer.write(frame.index, frame.timestamp, estimate)
-        monitor.observe(frame, has_estimate=bool(np.all(np.isfinite(estimate.position))))
+        monitor.observe(frame, has_estimate=estimate.has_position)
 
     try:
         result = run_tracker(
@@ -209,7 +207,10 @@ def _track_into(cfg: Any, source: Any, out: Path) -> None:
             progress=bar.update,
             camera_health=CameraHealthConfig(**cfg.camera_health),
         )
-        if not result.interrupted:
+        existed = out.exists()
+        # An interrupt (Ctrl-C: how a live session ends) keeps the rows so far at `out` when
+        # there is nothing there to lose; an earlier output is only replaced by a complete run.
+        if not result.interrupted or (writer.n_rows and not existed):
             writer.commit()  # no frames (max_frames=0): the header alone
     finally:
         writer.close()
@@ -220,12 +221,12 @@ def _track_into(cfg: Any, source: Any, out: Path) -> None:
     for line in summarise(result, source):
         print(line)
     if result.interrupted:
-        kept = "untouched" if out.exists() else "not written"
-        where = (
-            f"the {writer.n_rows} rows so far are in {writer.partial_path}; {out} {kept}"
-            if writer.n_rows
-            else f"no rows written; {out} {kept}"
-        )
+        if not writer.n_rows:
+            where = f"no rows written; {out} {'untouched' if existed else 'not written'}"
+        elif writer.partial_path is not None:  # not committed: an earlier output is kept
+            where = f"the {writer.n_rows} rows so far are in {writer.partial_path}; {out} untouched"
+        else:
+            where = f"the {writer.n_rows} rows so far are in {out}"
         print(f"cuetrack: interrupted; {where}", file=sys.stderr)
         sys.exit(130)
     print(f"tracks: {out}")

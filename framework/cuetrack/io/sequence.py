@@ -29,7 +29,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from cuetrack.errors import DataError
+from cuetrack.errors import DataError, SequenceWarning
 from cuetrack.geometry.camera import Camera
 from cuetrack.geometry.rig import Rig
 from cuetrack.interfaces import Frame
@@ -40,6 +40,8 @@ from cuetrack.io.sequence_meta import SEQUENCE_FILE, SequenceMeta, read_sequence
 from cuetrack.io.timestamps import TIMESTAMPS_FILE, frame_times, read_timestamps
 
 log = logging.getLogger(__name__)
+
+__all__ = ["CAMERA_NAMES", "DEFAULT_FPS", "SequenceFolder", "SequenceWarning", "check_sequence"]
 
 #: Camera folder (or video stem) names, in rig order.
 CAMERA_NAMES = ("left", "right")
@@ -55,10 +57,6 @@ DEFAULT_FPS = 30.0
 _IMREAD_FLAGS = cv2.IMREAD_COLOR | cv2.IMREAD_IGNORE_ORIENTATION
 # How many leading frames to try when looking for a readable first image to check its size.
 _FIRST_READABLE_TRIES = 10
-
-
-class SequenceWarning(UserWarning):
-    """A recoverable problem in a sequence: an unreadable image, a video shorter than its pair."""
 
 
 def read_image(path: Path) -> np.ndarray | None:

@@ -8,11 +8,12 @@ from __future__ import annotations
 
 import math
 import os
+import warnings
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from cuetrack.errors import DataError
+from cuetrack.errors import DataError, SequenceWarning
 from cuetrack.io._csv import atomic_write_text
 
 SEQUENCE_FILE = "sequence.yml"
@@ -50,11 +51,16 @@ def read_sequence_meta(path: str | os.PathLike[str]) -> SequenceMeta:
             raise DataError(f"key 'fps' must be a number, got {fps!r}", path=path)
         if not (math.isfinite(fps) and fps > 0):
             raise DataError(f"key 'fps' must be positive and finite, got {fps!r}", path=path)
-        if not 1.0 <= fps <= 500.0:
-            hint = "milliseconds per frame?" if fps < 1 else "not frames per second?"
-            raise DataError(
-                f"key 'fps' is {fps!r}, outside 1-500 frames per second: {hint}", path=path
+        if not 1.0 <= fps <= 500.0:  # a time-lapse or a high-speed camera; or a unit mistake
+            hint = (
+                "is it the time between frames? fps is frames per second"
+                if fps < 1
+                else "is it in frames per second?"
             )
+            text = f"key 'fps' is {fps!r}, outside 1-500 frames per second: {hint}"
+            if not 0.1 <= fps <= 5000.0:
+                raise DataError(text, path=path)
+            warnings.warn(f"{path}: {text}", SequenceWarning, stacklevel=2)
         fps = float(fps)
     texts = {}
     for key in ("name", "description"):

@@ -8,12 +8,13 @@ from __future__ import annotations
 
 import io
 import os
+import warnings
 from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
 
-from cuetrack.errors import DataError
+from cuetrack.errors import DataError, SequenceWarning
 from cuetrack.io._csv import atomic_write_text, format_number, parse_float, parse_int, read_table
 
 TIMESTAMPS_FILE = "timestamps.csv"
@@ -64,13 +65,19 @@ def read_timestamps(path: str | os.PathLike[str]) -> np.ndarray:
     return times
 
 
-#: Plausible frame rates (frames per second) of a recorded sequence, and the largest median step.
-FPS_RANGE = (1.0, 500.0)
+#: Frame rates (frames per second) of real recordings; outside, a warning names the likely unit.
+FPS_PLAUSIBLE = (1.0, 500.0)
+#: Outside these rates the times cannot be seconds (milliseconds give 0.03 fps at 30 fps).
+FPS_POSSIBLE = (0.1, 5000.0)
 
 
 def check_frame_rate(times: Sequence[float] | np.ndarray, path: str | os.PathLike[str]) -> None:
-    """DataError unless the median step of ``times`` (seconds) is a plausible frame rate
-    (1-500 fps): times in milliseconds look like a median step of 33 s."""
+    """Check the median step of ``times`` (seconds) against plausible frame rates.
+
+    Below 0.1 fps (a median step over 10 s) or above 5000 fps the times cannot be seconds:
+    DataError ("milliseconds?"). Between that and 1-500 fps (a time-lapse, a high-speed camera)
+    the data may still be right: a :class:`~cuetrack.errors.SequenceWarning`.
+    """
     times = np.asarray(times, dtype=np.float64).reshape(-1)
     if times.size < 2:
         return
@@ -78,19 +85,21 @@ def check_frame_rate(times: Sequence[float] | np.ndarray, path: str | os.PathLik
     if not step > 0:
         return  # the order checks report it
     fps = 1.0 / step
-    if fps < FPS_RANGE[0]:
-        raise DataError(
-            f"median step between frames is {step:.4g} s ({fps:.3g} fps, below "
-            f"{FPS_RANGE[0]:g} fps): are the times in milliseconds? t must be in seconds",
-            path=path,
-        )
-    if fps > FPS_RANGE[1]:
-        raise DataError(
-            f"median step between frames is {step:.4g} s ({fps:.4g} fps, above "
-            f"{FPS_RANGE[1]:g} fps): are the times in minutes or hours, or frame numbers "
-            f"scaled? t must be in seconds",
-            path=path,
-        )
+    if FPS_PLAUSIBLE[0] <= fps <= FPS_PLAUSIBLE[1]:
+        return
+    slow = fps < FPS_PLAUSIBLE[0]
+    hint = (
+        "are the times in milliseconds? t must be in seconds"
+        if slow
+        else "are the times in minutes or hours? t must be in seconds"
+    )
+    text = (
+        f"median step between frames is {step:.4g} s ({fps:.3g} fps, "
+        f"{'below' if slow else 'above'} {FPS_PLAUSIBLE[0 if slow else 1]:g} fps): {hint}"
+    )
+    if not FPS_POSSIBLE[0] <= fps <= FPS_POSSIBLE[1]:
+        raise DataError(text, path=path)
+    warnings.warn(f"{path}: {text}", SequenceWarning, stacklevel=3)
 
 
 def check_timestamps(times: Sequence[float] | np.ndarray, path: str | os.PathLike[str]) -> None:

@@ -27,6 +27,8 @@ SMALL = {"width": 320, "height": 240}
 
 
 @pytest.mark.parametrize("name", SCENARIOS)
+@pytest.mark.filterwarnings("ignore:.*frames per second:cuetrack.errors.SequenceWarning")
+@pytest.mark.filterwarnings("ignore:.*median step between frames:cuetrack.errors.SequenceWarning")
 def test_folder_passes_check_and_truth_lands_on_the_head(name, tmp_path):
     """Render a few frames spread over the scenario into a folder; project its groundtruth.csv
     through its calibration.yml and look the pixel up in the renderer's label image."""

@@ -1,0 +1,147 @@
+"""Runs killed with SIGKILL at a random moment never damage the earlier output.
+
+Each command first writes a complete output, then is run again with ``overwrite=true`` and
+killed (SIGKILL: no handler runs, as when the machine's OOM killer or ``kill -9`` strikes) at a
+moment drawn from a seeded generator between its start and the end of a full run. Every time,
+the earlier output must still be byte-identical and readable. What the killed run wrote is left
+beside it under a ``.partial-`` name, and its lock (a killed process cannot remove it) must not
+block the next run.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import signal
+import subprocess
+import time
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from cuetrack.io.sequence import check_sequence
+from cuetrack.io.tracks import read_tracks
+
+from .conftest import command, environment
+
+SEED = 18
+
+
+def digest(path: Path) -> str:
+    """SHA-256 of a file, or of a folder's relative names and file contents."""
+    h = hashlib.sha256()
+    files = sorted(p for p in path.rglob("*") if p.is_file()) if path.is_dir() else [path]
+    for file in files:
+        h.update(str(file.relative_to(path) if path.is_dir() else file.name).encode())
+        h.update(file.read_bytes())
+    return h.hexdigest()
+
+
+def timed_run(args: list[str], cwd: Path) -> float:
+    """Run a command to completion; its wall time (to spread the kill moments over a run)."""
+    start = time.monotonic()
+    proc = subprocess.run(
+        args, capture_output=True, text=True, cwd=cwd, env=environment(cwd / "runs"), timeout=300
+    )
+    assert proc.returncode == 0, proc.stderr
+    return time.monotonic() - start
+
+
+def kill_at(args: list[str], cwd: Path, delay: float) -> int | None:
+    """Start ``args``, SIGKILL it after ``delay`` seconds; its exit status (None if killed)."""
+    proc = subprocess.Popen(
+        args,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+        cwd=cwd,
+        env=environment(cwd / "runs"),
+    )
+    try:
+        proc.wait(timeout=delay)
+        return proc.returncode  # finished before the kill: a complete output replaced the old
+    except subprocess.TimeoutExpired:
+        os.kill(proc.pid, signal.SIGKILL)
+        proc.wait()
+        return None
+
+
+def kill_repeatedly(args: list[str], out: Path, cwd: Path, runs: int, check) -> list[int | None]:  # type: ignore[no-untyped-def]
+    """Kill ``runs`` overwriting runs of ``args`` at random moments; after each the output at
+    ``out`` is byte-identical to the first complete one and passes ``check``."""
+    full = timed_run(args, cwd)
+    before = digest(out)
+    rng = np.random.default_rng(SEED)
+    outcomes = []
+    for _ in range(runs):
+        outcomes.append(kill_at(args, cwd, float(rng.uniform(0.2, full))))
+        assert digest(out) == before
+        check(out)
+    return outcomes
+
+
+def test_killed_track_runs_leave_the_previous_tracks_intact(noise_sequence, tmp_path):
+    out = tmp_path / "tracks.csv"
+    args = command(
+        "cuetrack-track",
+        f"sequence={noise_sequence}",
+        "tracker=triangulation_kalman",
+        f"output={out}",
+        "overwrite=true",
+    )
+
+    def readable(path: Path) -> None:
+        assert read_tracks(path)["frame"].tolist() == list(range(6))
+
+    outcomes = kill_repeatedly(args, out, tmp_path, 20, readable)
+    assert outcomes.count(None) >= 15  # most runs were really killed, not finished
+    assert not list(tmp_path.glob("tracks.csv.partial-*.partial-*"))  # no nested temporaries
+    # The lock left by a killed run does not block the next one.
+    assert subprocess.run(args, env=environment(tmp_path / "runs"), cwd=tmp_path).returncode == 0
+
+
+def test_killed_simulate_runs_leave_the_previous_sequence_intact(tmp_path):
+    out = tmp_path / "walk"
+    args = command(
+        "cuetrack-simulate",
+        "scenario=walk",
+        "n_frames=8",
+        "width=160",
+        "height=120",
+        f"out={out}",
+        "overwrite=true",
+    )
+    outcomes = kill_repeatedly(args, out, tmp_path, 5, check_sequence)
+    assert outcomes.count(None) >= 3
+
+
+def test_killed_render_video_runs_leave_the_previous_video_intact(noise_sequence, tmp_path):
+    tracks = tmp_path / "tracks.csv"
+    subprocess.run(
+        command(
+            "cuetrack-track",
+            f"sequence={noise_sequence}",
+            "tracker=triangulation_kalman",
+            f"output={tracks}",
+        ),
+        check=True,
+        capture_output=True,
+        env=environment(tmp_path / "runs"),
+        cwd=tmp_path,
+    )
+    out = tmp_path / "clip.mp4"
+    args = [
+        *command("cuetrack-render-video", str(noise_sequence), str(tracks), f"out={out}"),
+        "overwrite=true",
+    ]
+
+    def playable(path: Path) -> None:
+        capture = cv2.VideoCapture(str(path))
+        try:
+            assert int(capture.get(cv2.CAP_PROP_FRAME_COUNT)) == 6
+            assert capture.read()[0]
+        finally:
+            capture.release()
+
+    outcomes = kill_repeatedly(args, out, tmp_path, 5, playable)
+    assert outcomes.count(None) >= 3
