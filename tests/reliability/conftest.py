@@ -124,8 +124,15 @@ class Run:
         return line
 
 
+#: Commands without a ``progress=`` option.
+NO_PROGRESS_OPTION = frozenset(
+    {"cuetrack-train-skin", "cuetrack-report", "cuetrack-import", "cuetrack-calibrate"}
+)
+
+
 def command(name: str, *args: str) -> list[str]:
-    return [str(BIN / name), *args, "progress=false"]
+    extra = [] if name in NO_PROGRESS_OPTION else ["progress=false"]
+    return [str(BIN / name), *args, *extra]
 
 
 def environment(runs_dir: Path) -> dict[str, str]:

@@ -38,14 +38,29 @@ def digest(path: Path) -> str:
     return h.hexdigest()
 
 
-def timed_run(args: list[str], cwd: Path) -> float:
-    """Run a command to completion; its wall time (to spread the kill moments over a run)."""
+def partials(out: Path) -> list[Path]:
+    return sorted(out.parent.glob(f"{out.name}.partial-*"))
+
+
+def timed_run(args: list[str], out: Path, cwd: Path) -> tuple[float, float]:
+    """Run a command to completion: its wall time, and when its temporary output appeared (to
+    spread the kill moments over the run, and over the writing)."""
     start = time.monotonic()
-    proc = subprocess.run(
-        args, capture_output=True, text=True, cwd=cwd, env=environment(cwd / "runs"), timeout=300
+    proc = subprocess.Popen(
+        args,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        cwd=cwd,
+        env=environment(cwd / "runs"),
     )
-    assert proc.returncode == 0, proc.stderr
-    return time.monotonic() - start
+    writing = None
+    while proc.poll() is None:
+        if writing is None and partials(out):
+            writing = time.monotonic() - start
+        time.sleep(0.01)
+    assert proc.returncode == 0, proc.stderr.read() if proc.stderr else ""
+    full = time.monotonic() - start
+    return full, full / 2 if writing is None else writing
 
 
 def kill_at(args: list[str], cwd: Path, delay: float) -> int | None:
@@ -68,15 +83,21 @@ def kill_at(args: list[str], cwd: Path, delay: float) -> int | None:
 
 def kill_repeatedly(args: list[str], out: Path, cwd: Path, runs: int, check) -> list[int | None]:  # type: ignore[no-untyped-def]
     """Kill ``runs`` overwriting runs of ``args`` at random moments; after each the output at
-    ``out`` is byte-identical to the first complete one and passes ``check``."""
-    full = timed_run(args, cwd)
+    ``out`` is byte-identical to the first complete one and passes ``check``.
+
+    Half the moments are drawn over the whole run (start-up included), half over the time it
+    writes its output (from when its temporary file appeared in a full run).
+    """
+    full, writing = timed_run(args, out, cwd)
     before = digest(out)
     rng = np.random.default_rng(SEED)
     outcomes = []
-    for _ in range(runs):
-        outcomes.append(kill_at(args, cwd, float(rng.uniform(0.2, full))))
+    for k in range(runs):
+        low = 0.2 if k % 2 == 0 else writing
+        outcomes.append(kill_at(args, cwd, float(rng.uniform(low, max(full, low + 0.1)))))
         assert digest(out) == before
         check(out)
+    assert partials(out), "no run was killed while writing"  # what the killed runs wrote
     return outcomes
 
 
@@ -95,7 +116,8 @@ def test_killed_track_runs_leave_the_previous_tracks_intact(noise_sequence, tmp_
 
     outcomes = kill_repeatedly(args, out, tmp_path, 20, readable)
     assert outcomes.count(None) >= 15  # most runs were really killed, not finished
-    assert not list(tmp_path.glob("tracks.csv.partial-*.partial-*"))  # no nested temporaries
+    for partial in partials(out):  # a killed run's rows: complete lines under a partial name
+        assert partial.read_text().startswith("frame,t,x,y,z")
     # The lock left by a killed run does not block the next one.
     assert subprocess.run(args, env=environment(tmp_path / "runs"), cwd=tmp_path).returncode == 0
 

@@ -56,7 +56,8 @@ def run_measured(args: list[str], cwd: Path) -> tuple[int, str, int]:
         cwd=cwd,
     )
     assert proc.stderr is not None
-    stderr = proc.stderr.read().decode()
+    with proc.stderr:
+        stderr = proc.stderr.read().decode()
     _, status, usage = os.wait4(proc.pid, 0)
     proc.returncode = os.waitstatus_to_exitcode(status)
     return proc.returncode, stderr, usage.ru_maxrss * 1024

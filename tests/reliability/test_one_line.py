@@ -37,11 +37,10 @@ def full_disk(tmp_path) -> Iterator[Path]:
     folder = tmp_path / "full"
     mount_tmpfs(folder, "size=256k")
     try:
-        with open(folder / "filler", "wb") as filler:
+        with open(folder / "filler", "wb", buffering=0) as filler:  # unbuffered: close cannot fail
             try:
                 while True:
                     filler.write(b"\0" * 4096)
-                    filler.flush()
             except OSError:
                 pass
         yield folder
@@ -158,10 +157,10 @@ def test_ctrl_c_in_render_video_exits_130_with_a_message(tmp_path):
 
 def test_ctrl_c_in_import_exits_130_with_a_message(shared_data, tmp_path):
     out = tmp_path / "imported"
-    args = [
-        str(Path(command("cuetrack-import")[0])), "caliscope",
-        str(shared_data / "caliscope" / "charuco_calibration"), f"out={out}",
-    ]  # fmt: skip
+    args = command(
+        "cuetrack-import", "caliscope", str(shared_data / "caliscope" / "charuco_calibration"),
+        f"out={out}",
+    )  # fmt: skip
     done = interrupt_when(
         args,
         tmp_path,

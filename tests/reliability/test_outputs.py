@@ -128,7 +128,7 @@ def test_a_second_run_on_the_same_output_refuses(tmp_path):
     ]
     env = environment(tmp_path / "runs")
     first = subprocess.Popen(
-        command("cuetrack-track", *args), stderr=subprocess.PIPE, env=env, cwd=tmp_path
+        command("cuetrack-track", *args), stderr=subprocess.DEVNULL, env=env, cwd=tmp_path
     )
     try:
         deadline = time.monotonic() + 120

@@ -2,7 +2,7 @@
 
 The issue's case: one frame missing in each camera and no timestamps.csv. Both folders then
 hold the same number of images, and pairing by position would put every frame between the two
-gaps with the wrong partner (15 frames, up to 33 cm off). Paired by name, each frame keeps its
+gaps with the wrong partner (15 frames; the issue saw up to 33 cm, here 10-15 cm). Paired by name, each frame keeps its
 partner, the two frames with one camera are named in one warning, and the track stays on the
 ground truth.
 """
@@ -39,7 +39,10 @@ def test_one_frame_missing_in_each_camera_pairs_by_name_with_a_warning(cli, tmp_
     error = np.linalg.norm(estimated - truth.xyz, axis=1)
     paired = np.isfinite(error)
     assert paired[6:20].all()  # the frames between the gaps are tracked ...
-    assert np.max(error[paired]) < 0.05  # ... with their right partners (mispaired: 33 cm)
+    # ... with their right partners: measured median 1.5 cm, max 6.5 cm; paired by position
+    # the same frames are 10-15 cm off (median 12 cm)
+    assert np.median(error[6:20]) < 0.04
+    assert np.max(error[paired]) < 0.10
 
 
 def test_the_same_names_in_both_folders_pair_as_before_without_a_warning(

@@ -12,7 +12,7 @@ import contextlib
 import logging
 import sys
 import warnings
-from collections.abc import Iterator
+from collections.abc import Iterator, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -75,7 +75,9 @@ def input_paths(source: Any) -> list[Path]:
     return [Path(p) for p in paths if p is not None]
 
 
-def output_path(cfg: Any, run_dir: Path, inputs: list[Path] = []) -> Path:  # noqa: B006
+def output_path(cfg: Any, run_dir: Path, inputs: Sequence[Path] = ()) -> Path:
+    """The tracks file to write: refused (ConfigError/DataError) when it is or lies in an
+    input, is a folder, exists without ``overwrite`` or has no folder."""
     from cuetrack.io.atomic import refuse_input_overlap
 
     if cfg.output is None:
