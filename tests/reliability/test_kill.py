@@ -24,7 +24,7 @@ import pytest
 from cuetrack.io.sequence import check_sequence
 from cuetrack.io.tracks import read_tracks
 
-from .conftest import command, environment, write_scene
+from .conftest import command, environment, write_noise_sequence
 
 SEED = 18
 N_FRAMES = 40  # enough frames that a good share of the kills lands while the output is written
@@ -33,7 +33,7 @@ N_FRAMES = 40  # enough frames that a good share of the kills lands while the ou
 @pytest.fixture(scope="module")
 def scene(tmp_path_factory) -> Path:
     """A tiny scene: 40 frames of noise (nothing to track: fast)."""
-    return write_scene(tmp_path_factory.mktemp("kill") / "noise", n_frames=N_FRAMES)
+    return write_noise_sequence(tmp_path_factory.mktemp("kill") / "noise", n_frames=N_FRAMES)
 
 
 def digest(path: Path) -> str:
