@@ -98,7 +98,8 @@ def kill_repeatedly(args: list[str], out: Path, cwd: Path, runs: int, check) -> 
     Half the moments are drawn over the whole run (start-up included), half over the time it
     writes its output (from when its temporary file appeared in a full run).
     """
-    full, writing = timed_run(args, out, cwd)
+    # Two complete runs; the faster is the measure (the first may pay for cold caches).
+    full, writing = min(timed_run(args, out, cwd), timed_run(args, out, cwd))
     before = digest(out)
     rng = np.random.default_rng(SEED)
     outcomes = []
@@ -139,7 +140,7 @@ def test_killed_simulate_runs_leave_the_previous_sequence_intact(tmp_path):
     args = command(
         "cuetrack-simulate",
         "scenario=walk",
-        "n_frames=16",
+        "n_frames=30",
         "width=160",
         "height=120",
         f"out={out}",
