@@ -110,6 +110,10 @@ def find_corners(gray: np.ndarray, columns: int, rows: int) -> np.ndarray | None
     return cv2.cornerSubPix(gray, corners, SUBPIX_WINDOW, (-1, -1), SUBPIX_CRITERIA)
 
 
+#: Largest plausible chessboard square (metres): a bigger value is millimetres given as metres.
+MAX_SQUARE = 0.5
+
+
 def check_board(columns: object, rows: object, square: object) -> None:
     """Raise :class:`ConfigError` naming ``board.columns/rows/square`` when one is unusable."""
     for key, value in (("board.columns", columns), ("board.rows", rows)):
