@@ -44,7 +44,7 @@ class StereoConsistencyMonitor:
         self.seen_times: list[float] = []  # frames with a face in both cameras
         self.behind = 0  # of those, how many triangulate behind a camera
 
-    def observe(self, frame, has_estimate: bool) -> None:  # type: ignore[no-untyped-def]
+    def observe(self, frame: Any, has_estimate: bool) -> None:
         """Look at one frame of the run (``frame.images``, ``frame.timestamp``)."""
         if has_estimate:
             self._had_estimate = True

@@ -335,7 +335,8 @@ def render_overlay_video(
     if max_frames is not None and total is not None:
         total = min(total, int(max_frames))
     with atomic_path(out, overwrite=overwrite) as partial:
-        writer = cv2.VideoWriter(str(partial), cv2.VideoWriter_fourcc(*"mp4v"), fps, renderer.size)
+        fourcc = cv2.VideoWriter_fourcc(*"mp4v")  # type: ignore[attr-defined]
+        writer = cv2.VideoWriter(str(partial), fourcc, fps, renderer.size)
         if not writer.isOpened():
             raise DataError("cannot be opened for writing as an mp4v video", path=out)
         written = 0
