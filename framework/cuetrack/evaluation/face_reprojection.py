@@ -77,13 +77,22 @@ def nearest_face_distances(
     return pixels, widths, offsets
 
 
-def caliscope_frames(session_dir: Path, cams: list[int], track_cams: list[int]):
+def caliscope_frames(
+    session_dir: Path, cams: list[int], track_cams: list[int], upright: bool = True
+):
     """Synchronised images of ``cams``, one tuple per sync index the tracked pair shares.
 
     The frames are the sync indices that all of ``track_cams`` recorded (the rule of
     ``cuetrack-import caliscope``), so frame ``i`` here is frame ``i`` of the imported sequence.
+    ``upright``: frames of sideways cameras turned upright (as the import writes them; their
+    calibration is then ``caliscope_rig(..., upright=True)``).
     """
-    from cuetrack.io.caliscope import find_video_folder, read_caliscope_timestamps
+    from cuetrack.io.caliscope import (
+        find_video_folder,
+        read_caliscope_timestamps,
+        read_camera_array,
+        upright_image,
+    )
 
     folder = find_video_folder(session_dir)
     stamps = read_caliscope_timestamps(folder / "timestamps.csv")
@@ -92,6 +101,8 @@ def caliscope_frames(session_dir: Path, cams: list[int], track_cams: list[int]):
             raise DataError(
                 f"no camera {cam} in timestamps.csv; cameras: {sorted(stamps)}", path=folder
             )
+    table = read_camera_array(session_dir)
+    turns = {cam: table[cam].rotation_count if upright and cam in table else 0 for cam in cams}
     common = stamps[track_cams[0]].sync_index
     for cam in track_cams[1:]:
         common = np.intersect1d(common, stamps[cam].sync_index)
@@ -110,7 +121,7 @@ def caliscope_frames(session_dir: Path, cams: list[int], track_cams: list[int]):
                 while position[cam] < target:
                     ok, image = captures[cam].read()
                     position[cam] += 1
-                    current[cam] = image if ok else None
+                    current[cam] = upright_image(image, turns[cam]) if ok else None
                 out.append(current[cam])
             yield tuple(out)
     finally:
@@ -135,7 +146,7 @@ def main(argv: list[str] | None = None) -> None:
     )
     args = parser.parse_args(argv)
     try:
-        from cuetrack.io.calibration import load_rig
+        from cuetrack.io.caliscope import caliscope_rig
         from cuetrack.io.tracks import read_tracks
         from cuetrack.vision.face_search import FaceSearch
 
@@ -143,7 +154,7 @@ def main(argv: list[str] | None = None) -> None:
         positions = np.stack([tracks["x"], tracks["y"], tracks["z"]], axis=1)
         # Reference = the first tracked camera, as in the imported sequence's calibration.
         order = args.track_cams + [c for c in args.cams if c not in args.track_cams]
-        rig_all = load_rig(args.session, cameras=order)
+        rig_all = caliscope_rig(args.session, order, upright=True)  # as the import writes it
         rig = _rereferenced(rig_all, order, args.cams)
         search = FaceSearch(FaceSearchConfig(eye_height=args.eye_height))
         frames = caliscope_frames(args.session, args.cams, args.track_cams)

@@ -11,6 +11,12 @@ Frame ``i`` of ``cam_N.mp4`` is the ``i``-th ``sync_index`` of camera ``N`` in `
 (in increasing order). For a pair (a, b) in this project's convention (a = left = reference):
 ``R_ab = R_b R_a^T``, ``T_ab = t_b - R_ab t_a``.
 
+A camera mounted sideways has ``rotation_count`` quarter turns (caliscope's display orientation:
+1 = its frames are shown turned clockwise, -1 counter-clockwise); its ``matrix``, ``distortions``,
+``rotation`` and ``translation`` describe the raw video frames. :func:`upright_camera` turns such
+a calibration into the one of the upright frames (:func:`upright_image`), so that a frontal-face
+detector sees upright faces; the importer writes upright frames with that calibration.
+
 :func:`caliscope_rig` reads the calibration (the ``caliscope`` calibration loader plugin wraps it);
 :func:`import_caliscope` converts two cameras of a recording into a sequence folder.
 """
@@ -63,6 +69,9 @@ class CaliscopeCamera:
         World -> camera translation, metres.
     ignore : bool
         caliscope's ``ignore`` flag.
+    rotation_count : int
+        Quarter turns (clockwise positive) that make the raw frames upright; 0 for a camera
+        mounted upright. The other attributes describe the raw frames.
     """
 
     cam_id: int
@@ -70,6 +79,7 @@ class CaliscopeCamera:
     rotation: np.ndarray | None
     translation: np.ndarray | None
     ignore: bool = False
+    rotation_count: int = 0
 
 
 def camera_array_path(path: str | os.PathLike[str]) -> Path:
@@ -149,16 +159,95 @@ def _read_camera(table: dict, where: str, cam_id: int, path: Path) -> CaliscopeC
             rotation = cv2.Rodrigues(rotation)[0]
         check_rotation(rotation, f"{where}.rotation", path)
         translation = _array(table, where, "translation", path, [(3,), (3, 1)]).reshape(3)
+    turns = table.get("rotation_count", 0)
+    if isinstance(turns, bool) or not isinstance(turns, int | float) or turns != int(turns):
+        raise DataError(
+            f"key '{where}.rotation_count' must be an integer, got {turns!r}", path=path
+        )
     return CaliscopeCamera(
         cam_id=cam_id,
         camera=Camera(K, D, width, height),
         rotation=rotation,
         translation=translation,
         ignore=bool(table.get("ignore", False)),
+        rotation_count=int(turns),
     )
 
 
-def caliscope_rig(path: str | os.PathLike[str], cameras: Sequence[int] | None = None) -> Rig:
+# One clockwise quarter turn of the image: camera coordinates (x, y, z) -> (-y, x, z).
+_QUARTER_TURN = np.array([[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])
+
+
+def _quarter_turn(camera: Camera) -> Camera:
+    """The camera of its frames turned a quarter clockwise (``cv2.ROTATE_90_CLOCKWISE``).
+
+    Pixel ``(u, v)`` of a ``W x H`` frame lands at ``(H - 1 - v, u)`` (pixel centres are
+    integers) and camera coordinates become ``(x', y', z') = (-y, x, z)``: so ``fx' = fy``,
+    ``fy' = fx``, ``cx' = H - 1 - cy``, ``cy' = cx``. Radial terms depend on ``x^2 + y^2`` only and
+    stay; the tangential pair becomes ``p1' = p2``, ``p2' = -p1`` and the thin-prism terms
+    ``s1' = -s3``, ``s2' = -s4``, ``s3' = s1``, ``s4' = s2`` (OpenCV's model written in the new
+    coordinates).
+    """
+    K, D = camera.K, camera.D.copy()
+    K_new = np.array(
+        [[K[1, 1], 0.0, camera.height - 1 - K[1, 2]], [0.0, K[0, 0], K[0, 2]], [0.0, 0.0, 1.0]]
+    )
+    if D.size >= 4:
+        D[2], D[3] = camera.D[3], -camera.D[2]
+    if D.size >= 12:
+        D[8], D[9], D[10], D[11] = -camera.D[10], -camera.D[11], camera.D[8], camera.D[9]
+    return Camera(K_new, D, camera.height, camera.width)
+
+
+def upright_camera(cam: CaliscopeCamera, path: Path | None = None) -> CaliscopeCamera:
+    """The calibration of ``cam``'s frames turned upright (``rotation_count`` quarter turns).
+
+    Intrinsics as :func:`_quarter_turn`, applied ``rotation_count mod 4`` times; the extrinsics
+    follow the camera coordinates: ``R' = Q R``, ``t' = Q t`` with ``Q`` the quarter turn's
+    rotation. A camera with ``rotation_count == 0`` is returned as it is.
+
+    Raises
+    ------
+    DataError
+        A skewed ``matrix`` or a tilted-sensor model (``tau_x``, ``tau_y``), which a quarter turn
+        does not map onto OpenCV's model.
+    """
+    turns = cam.rotation_count % 4
+    if turns == 0:
+        return cam
+    where = f"cameras.{cam.cam_id}"
+    if cam.camera.K[0, 1] != 0:
+        raise DataError(
+            f"'{where}': rotation_count {cam.rotation_count} with a skewed matrix is not supported",
+            path=path,
+        )
+    if cam.camera.D.size > 12 and np.any(cam.camera.D[12:]):
+        raise DataError(
+            f"'{where}': rotation_count {cam.rotation_count} with a tilted-sensor distortion "
+            "model is not supported",
+            path=path,
+        )
+    camera, rotation, translation = cam.camera, cam.rotation, cam.translation
+    for _ in range(turns):
+        camera = _quarter_turn(camera)
+        if rotation is not None and translation is not None:
+            rotation, translation = _QUARTER_TURN @ rotation, _QUARTER_TURN @ translation
+    return CaliscopeCamera(cam.cam_id, camera, rotation, translation, cam.ignore, 0)
+
+
+#: cv2.rotate codes of 1, 2 and 3 clockwise quarter turns.
+_ROTATE_CODES = {1: cv2.ROTATE_90_CLOCKWISE, 2: cv2.ROTATE_180, 3: cv2.ROTATE_90_COUNTERCLOCKWISE}
+
+
+def upright_image(image: np.ndarray, rotation_count: int) -> np.ndarray:
+    """A raw frame ``(H, W, ...)`` turned upright by ``rotation_count`` clockwise quarter turns."""
+    turns = rotation_count % 4
+    return image if turns == 0 else cv2.rotate(image, _ROTATE_CODES[turns])
+
+
+def caliscope_rig(
+    path: str | os.PathLike[str], cameras: Sequence[int] | None = None, *, upright: bool = False
+) -> Rig:
     """The rig of ``cameras`` (caliscope ``cam_id`` values) referenced to the first of them.
 
     Parameters
@@ -167,6 +256,9 @@ def caliscope_rig(path: str | os.PathLike[str], cameras: Sequence[int] | None = 
         ``camera_array.toml`` or the session folder that holds it.
     cameras : sequence of int, optional
         Default: every camera not marked ``ignore = true``, by increasing id.
+    upright : bool
+        The calibration of the frames turned upright (:func:`upright_camera`; what
+        :func:`import_caliscope` writes). False: of the raw frames, as the file has it.
 
     Raises
     ------
@@ -182,6 +274,8 @@ def caliscope_rig(path: str | os.PathLike[str], cameras: Sequence[int] | None = 
         if not cameras:
             raise DataError("every camera is marked ignore = true", path=path)
     chosen = [table[i] for i in check_camera_ids(cameras, ids, path)]
+    if upright:
+        chosen = [upright_camera(cam, path) for cam in chosen]
     for cam in chosen:
         if cam.rotation is None or cam.translation is None:
             raise DataError(
@@ -254,7 +348,8 @@ def find_video_folder(session_dir: str | os.PathLike[str]) -> Path:
     )
 
 
-def _video_file(folder: Path, cam: int) -> Path:
+def video_file(folder: Path, cam: int) -> Path:
+    """The video ``cam_N.*`` of camera ``cam`` in the session's video folder."""
     videos = sorted(p for p in folder.glob(f"cam_{cam}.*") if p.is_file())
     if not videos:
         raise DataError(f"missing video cam_{cam}.mp4", path=folder)
@@ -281,13 +376,15 @@ def import_caliscope(
     every: int = 1,
     overwrite: bool = False,
     png_compression: int = 1,
+    upright: bool = True,
 ) -> ImportResult:
     """Convert two cameras of a caliscope recording into a sequence folder.
 
     Camera 0 (left) of the sequence is ``cams[0]``. Frames are the sync indices where both
     cameras have a frame (every ``every``-th of them, at most ``max_frames``); ``t`` is the
-    ``frame_time`` of ``cams[0]`` relative to the first frame written. Everything is validated
-    before ``out_dir`` is touched.
+    ``frame_time`` of ``cams[0]`` relative to the first frame written. Frames of a camera mounted
+    sideways (``rotation_count``) are written upright, with the calibration transformed to match
+    (:func:`upright_camera`). Everything is validated before ``out_dir`` is touched.
 
     Parameters
     ----------
@@ -302,6 +399,8 @@ def import_caliscope(
         Keep one synchronised frame in ``every``.
     png_compression : int
         0..9; 1 keeps the import fast at little cost in size.
+    upright : bool
+        Turn sideways cameras' frames upright (False: raw frames and calibration as recorded).
 
     Returns
     -------
@@ -317,7 +416,9 @@ def import_caliscope(
         raise DataError(
             f"every and max_frames must be >= 1, got {every}, {max_frames}", path=session_dir
         )
-    rig = caliscope_rig(session_dir, cams)
+    rig = caliscope_rig(session_dir, cams, upright=upright)
+    table = read_camera_array(session_dir)
+    turns = [table[c].rotation_count if upright else 0 for c in cams]
     video_folder = find_video_folder(session_dir)
     stamps_path = video_folder / TIMESTAMPS_FILE
     stamps = read_caliscope_timestamps(stamps_path)
@@ -336,15 +437,18 @@ def import_caliscope(
     first_times = stamps[cams[0]].frame_time[positions[0]]
     times = first_times - first_times[0]
     check_timestamps(times, f"{stamps_path} (frame_time of camera {cams[0]})")
-    videos = [_video_file(video_folder, c) for c in cams]
-    for video, camera, pos, cam in zip(videos, rig.cameras, positions, cams):
-        _check_video(video, camera, int(pos[-1]) + 1, len(stamps[cam].sync_index))
+    videos = [video_file(video_folder, c) for c in cams]
+    for video, pos, cam in zip(videos, positions, cams):
+        _check_video(video, table[cam].camera, int(pos[-1]) + 1, len(stamps[cam].sync_index))
     fps = float(1.0 / np.median(np.diff(times))) if len(times) > 1 else _video_fps(videos[0])
 
     description = (
         f"caliscope recording {session_dir.resolve()}: camera {cams[0]} (left), camera {cams[1]} "
         f"(right), sync_index {int(common[0])}..{int(common[-1])}"
         + (f" every {every}" if every > 1 else "")
+        + "".join(
+            f"; camera {c} turned upright ({n} quarter turns)" for c, n in zip(cams, turns) if n
+        )
     )
     name = f"{session_dir.resolve().name}_cam{cams[0]}_cam{cams[1]}"
     written = 0
@@ -369,7 +473,9 @@ def import_caliscope(
                     stacklevel=2,
                 )
                 break
-            writer.write(k, (left, right), float(times[k]))
+            writer.write(
+                k, (upright_image(left, turns[0]), upright_image(right, turns[1])), float(times[k])
+            )
             written += 1
         for stream in streams:
             stream.close()

@@ -294,6 +294,20 @@ def match_faces(
     return valid.match(best, cost[best])
 
 
+def valid_matches(
+    rig: Rig, boxes: list[np.ndarray | None], config: FaceSearchConfig
+) -> list[FaceMatch]:
+    """Every geometrically valid combination of one box per camera, as matches.
+
+    The checks of :func:`match_faces`; ``cost`` is the geometric cost (mean reprojection error in
+    face widths plus the log of the face-size ratio). Order: the combinations' (camera-major).
+    """
+    valid = _valid_combinations(rig, boxes, config)
+    if valid is None:
+        return []
+    return [valid.match(m, valid.geometric_cost[m]) for m in range(valid.combos.shape[0])]
+
+
 def match_candidates(
     rig: Rig, boxes: list[np.ndarray | None], config: FaceSearchConfig, limit: int
 ) -> list[FaceMatch]:

@@ -16,7 +16,7 @@ class _TrackerName:
 # tracker schema, then the shared face-search fields, then this tracker's own.
 @dataclass
 class TriangulationKalmanParams(FaceSearchConfig, _TrackerName):
-    """Parameters of the ``triangulation_kalman`` tracker (the paper's bottom-up baseline).
+    """Parameters of the ``triangulation_kalman`` tracker (bottom-up, Kalman-smoothed).
 
     The detection and matching fields (``skin_threshold`` ... ``same_face_distance``) are inherited
     from :class:`cuetrack.vision.face_search_config.FaceSearchConfig`, as in the
@@ -24,9 +24,26 @@ class TriangulationKalmanParams(FaceSearchConfig, _TrackerName):
 
     Attributes
     ----------
-    smoothing : bool
-        Constant-velocity Kalman filter over the triangulated points. False: the paper's raw
-        bottom-up method (the estimate is each frame's triangulated face, NaN where none).
+    whole_image_fallback : bool
+        Where the skin-gated search finds no face in a camera, search its whole image; where the
+        boxes found give no consistent face, add the whole images' boxes in every camera. The
+        skin regions then only speed the search up and never lose a face the detector finds.
+    near_search : bool
+        While tracking, search first in a window around the predicted face in every camera
+        (:meth:`cuetrack.vision.guided_face_search.GuidedFaceSearch.near`), and the full search
+        only where that finds no accepted face.
+    near_face_px : int
+        The near search's window is resized so that the expected face is this wide (pixels):
+        smaller is faster and less precise. On the simulator's ``walk`` (seed 0, every third
+        frame, the truth's projection as the prediction) the face point triangulated from the
+        near boxes was off by a mean 3.8 cm at 40 px, 3.3 cm at 56 and 3.5 cm at 72 (the full
+        search: 5.7 cm, median 2.8 cm), at about the same cost.
+    near_extent : float
+        Half the near window's side in expected face widths, plus three standard deviations of
+        the predicted position projected into the image.
+    full_search_every : int
+        Also run the full search every this many frames while tracking (0: only when the near
+        search fails).
     measurement_std : float
         Isotropic measurement noise floor (metres), added to the ray-geometry covariance.
     centre_std : float
@@ -37,11 +54,14 @@ class TriangulationKalmanParams(FaceSearchConfig, _TrackerName):
     initial_velocity_std : float
         Velocity uncertainty when a track starts (m/s).
     gate_chi2 : float
-        Innovation gate: a detection whose squared Mahalanobis distance to the prediction
-        exceeds this (3 degrees of freedom; 16.27 is the 99.9 % quantile) is rejected.
+        Innovation gate: a face whose squared Mahalanobis distance to the prediction (innovation
+        covariance ``P + R``) exceeds this is not used (3 degrees of freedom; 16.27 is the 99.9 %
+        quantile). Among the faces inside the gate the geometrically best one (reprojection
+        error, size agreement between views) updates the track.
     max_coast_s : float
         Predict through frames without (accepted) detections for at most this long; then the
-        track is dropped (state ``lost``, no estimate) and restarts at the next detection.
+        track is dropped and restarts at the best face of that frame or a later one, wherever it
+        is.
 
     Defaults were chosen on the simulator's ``walk`` (seed 0, 180 frames at 15 fps, 1.6-3.9 m)
     and checked on the caliscope recording: two-view box centres there reproject within a median
@@ -50,7 +70,11 @@ class TriangulationKalmanParams(FaceSearchConfig, _TrackerName):
     ``accel_std`` 2 -> 4 m/s^2 cut the lag (mean error 0.062 -> 0.049 m at 0.05 face widths).
     """
 
-    smoothing: bool = True
+    whole_image_fallback: bool = True
+    near_search: bool = True
+    near_face_px: int = 56
+    near_extent: float = 1.5
+    full_search_every: int = 0
     measurement_std: float = 0.01
     centre_std: float = 0.03
     accel_std: float = 4.0

@@ -13,6 +13,8 @@ from cuetrack.interfaces import Frame
 from cuetrack.vision.face_search import FaceSearchConfig, eye_points
 from cuetrack_plugins.triangulation_kalman.params import TriangulationKalmanParams
 from cuetrack_plugins.triangulation_kalman.tracker import TriangulationKalmanTracker
+from cuetrack_plugins.triangulation_raw.params import TriangulationRawParams
+from cuetrack_plugins.triangulation_raw.tracker import TriangulationRawTracker
 
 N_FRAMES = 3
 FPS = 6.0
@@ -53,14 +55,14 @@ def _nearest_face_widths(rig, position, boxes):
 
 def test_four_cameras_agree(recording):
     rig, frames = recording
-    params = TriangulationKalmanParams(smoothing=False, centre_offset=False)
-    tracker = TriangulationKalmanTracker(rig, params)
+    params = TriangulationRawParams(centre_offset=False)
+    tracker = TriangulationRawTracker(rig, params)
     errors = []
     for frame in frames:
         estimate = tracker.step(frame)
         assert estimate.has_position and estimate.extra["n_views"] >= 3
         assert 0.6 < estimate.position[2] < 1.2  # the person sits about 0.9 m away
-        errors.append(_nearest_face_widths(rig, estimate.position, tracker.search.boxes(frame)))
+        errors.append(_nearest_face_widths(rig, estimate.position, tracker.search.full(frame)))
     assert np.nanmedian(errors) < 0.1
 
 
@@ -74,7 +76,7 @@ def test_two_cameras_predict_the_other_two(recording):
         estimate = tracker.step(Frame(frame.index, frame.timestamp, frame.images[:2], frame.cache))
         if estimate.has_position:
             found += 1
-            boxes = tracker.search.boxes(frame)
+            boxes = tracker.search.gated.boxes(frame)
             cross.append(_nearest_face_widths(rig, estimate.position, boxes)[2:])
     assert found >= N_FRAMES - 1  # frames where camera 1 misses the face are coasted
     assert np.median(cross) < 0.15

@@ -11,6 +11,8 @@ import pytest
 
 from cuetrack_plugins.triangulation_kalman.params import TriangulationKalmanParams
 from cuetrack_plugins.triangulation_kalman.tracker import TriangulationKalmanTracker
+from cuetrack_plugins.triangulation_raw.params import TriangulationRawParams
+from cuetrack_plugins.triangulation_raw.tracker import TriangulationRawTracker
 
 FIRST, N = 150, 6
 
@@ -32,8 +34,7 @@ def test_head_centre_convention(walk):
     source, frames, truth = walk
     errors = {}
     for offset in (True, False):
-        params = TriangulationKalmanParams(smoothing=False, centre_offset=offset)
-        tracker = TriangulationKalmanTracker(source.rig, params)
+        tracker = TriangulationRawTracker(source.rig, TriangulationRawParams(centre_offset=offset))
         estimates = [tracker.step(f) for f in frames]
         assert sum(e.has_position for e in estimates) >= N - 1
         errors[offset] = np.nanmedian(

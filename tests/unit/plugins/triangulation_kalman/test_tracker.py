@@ -19,6 +19,8 @@ from cuetrack_plugins.triangulation_kalman.tracker import (
     TriangulationKalmanTracker,
     constant_velocity_model,
 )
+from cuetrack_plugins.triangulation_raw.params import TriangulationRawParams
+from cuetrack_plugins.triangulation_raw.tracker import TriangulationRawTracker
 
 FPS = 15.0
 N_FRAMES = 60
@@ -102,9 +104,9 @@ def test_smoothed_track_is_accurate(smoothed, sequence):
 
 def test_gate_rejects_the_outlier(smoothed, sequence, stereo_rig, skin_model):
     frames, truth, _ = sequence
-    raw = TriangulationKalmanTracker(
-        stereo_rig, TriangulationKalmanParams(smoothing=False), skin_model
-    ).step(frames[OUTLIER])
+    raw = TriangulationRawTracker(stereo_rig, TriangulationRawParams(), skin_model).step(
+        frames[OUTLIER]
+    )
     assert np.linalg.norm(raw.position - truth[OUTLIER]) > 0.25  # the detection is an outlier
     estimate = smoothed[OUTLIER]
     assert estimate.extra["gated"] == 1.0 and estimate.extra["mahalanobis2"] > 16.27
@@ -130,15 +132,15 @@ def test_coasts_through_a_short_gap_then_is_lost_then_restarts(smoothed, sequenc
     assert back.state == "tracking" and np.linalg.norm(back.position - truth[LONG_GAP.stop]) < 0.05
 
 
-def test_raw_mode_is_the_triangulated_detection(stereo_rig, skin_model, sequence):
+def test_raw_tracker_is_the_triangulated_detection(stereo_rig, skin_model, sequence):
     frames, _, has_face = sequence
-    params = TriangulationKalmanParams(smoothing=False, centre_offset=False)
-    tracker = TriangulationKalmanTracker(stereo_rig, params, skin_model)
+    params = TriangulationRawParams(centre_offset=False)
+    tracker = TriangulationRawTracker(stereo_rig, params, skin_model)
     config = FaceSearchConfig.from_params(params)
     picked = [0, 1, OUTLIER, SHORT_GAP.start, LONG_GAP.stop]
     estimates = _run(tracker, [frames[i] for i in picked])
     for i, estimate in zip(picked, estimates):
-        boxes = tracker.search.boxes(frames[i])
+        boxes = tracker.search.union(frames[i])
         match = match_faces(stereo_rig, boxes, config)
         if not has_face[i]:
             assert match is None and not estimate.has_position and estimate.state == "lost"

@@ -1,0 +1,1 @@
+"""cuetrack plugin: triangulation_raw."""
