@@ -16,7 +16,9 @@ The format (``/work/shared/formats.md``)::
 Extension for rigs of more than two cameras (optional keys, ignored by stereo-only tools): camera
 ``n >= 3`` is ``Kn``, ``Dn``, ``Rn``, ``Tn`` (``K3``, ``D3``, ``R3``, ``T3``, ``K4``, ...), where
 ``Rn``, ``Tn`` map camera-1 (left, reference) coordinates to camera ``n``:
-``p_n = Rn p_left + Tn``. Camera numbers must be consecutive; every camera has the same image size.
+``p_n = Rn p_left + Tn``. Camera numbers must be consecutive. A camera whose image size differs
+from camera 1's (a camera mounted sideways, its frames turned upright) has the optional keys
+``image_widthN``, ``image_heightN`` (``image_width2`` ...); the others have camera 1's size.
 
 :func:`load_rig` reads any calibration a registered loader understands (kind
 ``calibration_loader``): this OpenCV YAML (:class:`OpenCVYamlLoader`), caliscope's
@@ -90,7 +92,13 @@ def read_calibration(path: str | os.PathLike[str]) -> Rig:
                 shapes=[(1, n) for n in DISTORTION_LENGTHS] + [(n, 1) for n in DISTORTION_LENGTHS],
             )
             check_intrinsics(K, f"K{number}", path)
-            cameras.append(Camera(K, D.ravel(), width, height))
+            size = (width, height)
+            if number >= 2 and f"image_width{number}" in keys:
+                size = (
+                    _read_size(storage, f"image_width{number}", path),
+                    _read_size(storage, f"image_height{number}", path),
+                )
+            cameras.append(Camera(K, D.ravel(), *size))
             if number >= 2:
                 r_key, t_key = ("R", "T") if number == 2 else (f"R{number}", f"T{number}")
                 R = _read_matrix(storage, r_key, path, shapes=[(3, 3)])
@@ -277,8 +285,7 @@ def validate_rig(rig: Rig, path: str | os.PathLike[str] | None = None) -> None:
     Raises
     ------
     DataError
-        The same checks :func:`read_calibration` applies, plus: all cameras must share one image
-        size (the format has a single ``image_width``/``image_height``).
+        The same checks :func:`read_calibration` applies.
     """
     where = Path(path) if path is not None else "rig"
     if rig.n_cameras < 2:
@@ -286,10 +293,9 @@ def validate_rig(rig: Rig, path: str | os.PathLike[str] | None = None) -> None:
     width, height = rig.cameras[0].width, rig.cameras[0].height
     for index, camera in enumerate(rig.cameras):
         number = index + 1
-        if (camera.width, camera.height) != (width, height):
+        if camera.width <= 0 or camera.height <= 0:
             raise DataError(
-                f"camera {number} is {camera.width}x{camera.height} but camera 1 is "
-                f"{width}x{height}; the format has one image size",
+                f"camera {number}: image size must be positive, got {camera.width}x{camera.height}",
                 path=where,
             )
         if camera.D.size not in DISTORTION_LENGTHS:
@@ -339,6 +345,9 @@ def write_calibration(path: str | os.PathLike[str], rig: Rig) -> None:
                 number = index + 1
                 storage.write(f"K{number}", np.asarray(camera.K, dtype=np.float64))
                 storage.write(f"D{number}", np.asarray(camera.D, dtype=np.float64).reshape(1, -1))
+                if (camera.width, camera.height) != (rig.cameras[0].width, rig.cameras[0].height):
+                    storage.write(f"image_width{number}", int(camera.width))
+                    storage.write(f"image_height{number}", int(camera.height))
             for index in range(1, rig.n_cameras):
                 r_key, t_key = _extrinsic_keys(index + 1)
                 storage.write(r_key, np.asarray(rig.R[index], dtype=np.float64))

@@ -28,7 +28,7 @@ import os
 import tomllib
 import warnings
 from collections.abc import Iterator, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import cv2
@@ -214,7 +214,7 @@ def upright_camera(cam: CaliscopeCamera, path: Path | None = None) -> CaliscopeC
     """
     turns = cam.rotation_count % 4
     if turns == 0:
-        return cam
+        return cam if cam.rotation_count == 0 else replace(cam, rotation_count=0)
     where = f"cameras.{cam.cam_id}"
     if cam.camera.K[0, 1] != 0:
         raise DataError(

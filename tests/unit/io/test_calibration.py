@@ -272,11 +272,17 @@ def test_write_validates_and_leaves_existing_file_untouched(tmp_path, rig):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["calibration.yml"]  # no temporary left
 
 
-def test_write_rejects_different_image_sizes(tmp_path, rig):
-    small = Camera(rig.cameras[1].K, rig.cameras[1].D, 32, 24)
-    with pytest.raises(DataError, match="camera 2 is 32x24 but camera 1 is 64x48"):
-        write_calibration(tmp_path / "c.yml", Rig.stereo(rig.cameras[0], small, rig.R[1], rig.T[1]))
-    assert not list(tmp_path.iterdir())
+def test_a_camera_of_another_size_has_its_own_size_keys(tmp_path, rig):
+    """A camera turned upright (portrait beside landscape): optional image_width2/height2."""
+    turned = Camera(rig.cameras[1].K, rig.cameras[1].D, 48, 64)
+    path = tmp_path / "c.yml"
+    write_calibration(path, Rig.stereo(rig.cameras[0], turned, rig.R[1], rig.T[1]))
+    text = path.read_text()
+    assert "image_width2: 48" in text and "image_height2: 64" in text
+    back = read_calibration(path)
+    assert [(c.width, c.height) for c in back.cameras] == [(64, 48), (48, 64)]
+    write_calibration(path, rig)  # same sizes: the standard keys only
+    assert "image_width2" not in path.read_text()
 
 
 def test_validate_rig_rejects_bad_distortion_length(rig):
