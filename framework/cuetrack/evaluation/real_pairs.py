@@ -36,7 +36,7 @@ import math
 import sys
 import tempfile
 import time
-from collections.abc import Iterator, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import asdict, dataclass, field
 from itertools import combinations
 from pathlib import Path
@@ -241,8 +241,13 @@ def evaluate_recording(
     min_frontal: int = MIN_FRONTAL_FRAMES,
     work_dir: Path | None = None,
     progress: bool = True,
+    on_pair: Callable[[list[PairResult]], None] | None = None,
 ) -> list[PairResult]:
-    """Every pair (or ``pairs``) of the recording's cameras x every tracker: the table's rows."""
+    """Every pair (or ``pairs``) of the recording's cameras x every tracker: the table's rows.
+
+    Usable pairs are tracked in order of decreasing frames with a face in both cameras;
+    ``on_pair`` receives the rows so far after each (to save partial tables).
+    """
     from cuetrack.io.caliscope import (
         caliscope_rig,
         find_video_folder,
@@ -287,6 +292,7 @@ def evaluate_recording(
             )
         else:
             usable_pairs.append((a, b, common, both))
+    usable_pairs.sort(key=lambda p: -p[3])
     with tempfile.TemporaryDirectory(dir=work_dir, prefix="real_pairs-") as tmp:
         bar = progress_bar(
             total=len(usable_pairs) * len(trackers), enabled=progress, desc="pairs x trackers"
@@ -322,6 +328,8 @@ def evaluate_recording(
                         )  # fmt: skip
                     )
                     bar.update(1)
+                if on_pair is not None:
+                    on_pair(sorted(rows, key=lambda r: (r.pair, r.tracker)))
         finally:
             bar.close()
     rows.sort(key=lambda r: (r.pair, r.tracker))
@@ -406,6 +414,13 @@ def main(argv: list[str] | None = None) -> int:
         if args.out is not None and not args.out.is_dir():
             raise DataError("output folder does not exist", path=args.out)
         trackers = [t.strip() for t in args.trackers.split(",") if t.strip()]
+        name = args.session.resolve().name
+
+        def save(rows: list[PairResult]) -> None:
+            if args.out is not None:
+                atomic_write_text(args.out / f"{name}.csv", to_csv(rows))
+                atomic_write_text(args.out / f"{name}.md", to_markdown(rows))
+
         rows = evaluate_recording(
             args.session,
             trackers,
@@ -414,13 +429,10 @@ def main(argv: list[str] | None = None) -> int:
             args.min_frontal,
             work_dir=args.out,
             progress=not args.no_progress,
+            on_pair=save,
         )
-        markdown = to_markdown(rows)
-        print(markdown, end="")
-        if args.out is not None:
-            name = args.session.resolve().name
-            atomic_write_text(args.out / f"{name}.csv", to_csv(rows))
-            atomic_write_text(args.out / f"{name}.md", markdown)
+        print(to_markdown(rows), end="")
+        save(rows)
     except CuetrackError as exc:
         print(f"cuetrack: {exc}", file=sys.stderr)
         return exc.exit_code

@@ -1,0 +1,115 @@
+"""The second real recording (``4_cam_recording``, cameras 1 and 2 mounted sideways): its
+calibration turned upright, and the cross-view check of a camera pair over the whole recording.
+
+Skipped without ``../shared/data``. The bounds are checks set from what was measured (comments),
+with margin; the full table of every pair and tracker is in docs/results.md.
+"""
+
+from __future__ import annotations
+
+import csv
+
+import numpy as np
+import pytest
+
+from cuetrack.io.caliscope import read_camera_array, upright_camera, upright_image
+from cuetrack.vision.face_search import FaceSearch, FaceSearchConfig
+
+pytestmark = pytest.mark.shared_data
+
+
+@pytest.fixture(scope="module")
+def session(shared_data):
+    path = shared_data / "caliscope" / "4_cam_recording"
+    if not (path / "camera_array.toml").is_file():
+        pytest.skip(f"caliscope recording not found in {path}")
+    return path
+
+
+def charuco_corners(session):
+    """``{(cam, sync, corner): raw pixel}`` (xy.csv) and ``{(sync, corner): world point}``
+    (stereotriangulated_points.csv, the mean over the pairs that triangulated it)."""
+    folder = session / "calibration" / "extrinsic"
+    with (folder / "xy.csv").open() as handle:
+        pixels = {
+            (int(r["cam_id"]), int(r["sync_index"]), int(r["keypoint_id"])): (
+                float(r["img_loc_x"]),
+                float(r["img_loc_y"]),
+            )
+            for r in csv.DictReader(handle)
+        }
+    points: dict[tuple[int, int], list[list[float]]] = {}
+    with (folder / "stereotriangulated_points.csv").open() as handle:
+        for r in csv.DictReader(handle):
+            key = (int(r["sync_index"]), int(r["keypoint_id"]))
+            points.setdefault(key, []).append([float(r[k]) for k in ("x_pos", "y_pos", "z_pos")])
+    return pixels, {k: np.mean(v, axis=0) for k, v in points.items()}
+
+
+def reprojection(cam, world: np.ndarray, observed: np.ndarray) -> np.ndarray:
+    """``(N,)`` pixel distance between the projections of ``world`` points and ``observed``."""
+    projected = cam.camera.project(world @ cam.rotation.T + cam.translation)[0]
+    return np.linalg.norm(projected - observed, axis=1)
+
+
+def test_charuco_corners_reproject_as_well_after_turning_upright(session):
+    """The triangulated ChArUco corners project onto the turned corner pixels exactly as well as
+    the raw calibration projects them onto the raw pixels (measured: 0.49 px median on camera 1,
+    0.78 px on camera 2, identical to 1e-13 px)."""
+    pixels, points = charuco_corners(session)
+    table = read_camera_array(session)
+    for cam_id in (1, 2):
+        raw = table[cam_id]
+        assert raw.rotation_count in (-1, 1)
+        up = upright_camera(raw)
+        keys = [k for k in pixels if k[0] == cam_id and k[1:] in points]
+        assert len(keys) > 300
+        world = np.array([points[k[1:]] for k in keys])
+        uv = np.array([pixels[k] for k in keys])
+        w, h = raw.camera.width, raw.camera.height
+        if raw.rotation_count == 1:  # clockwise: (u, v) -> (h - 1 - v, u)
+            turned = np.column_stack([h - 1 - uv[:, 1], uv[:, 0]])
+        else:  # counter-clockwise: (u, v) -> (v, w - 1 - u)
+            turned = np.column_stack([uv[:, 1], w - 1 - uv[:, 0]])
+
+        raw_errors, up_errors = reprojection(raw, world, uv), reprojection(up, world, turned)
+        assert np.median(raw_errors) < 1.5
+        np.testing.assert_allclose(up_errors, raw_errors, atol=1e-6)
+
+
+def test_a_frontal_face_detector_sees_camera_2_upright(session):
+    """Camera 2 (rotation_count +1): faces in 37 of 48 frames upright, 5 raw (measured, skin
+    regions + Viola-Jones); every fourth frame here."""
+    from cuetrack.evaluation.real_pairs import camera_frames
+
+    search = FaceSearch(FaceSearchConfig())
+    turns = read_camera_array(session)[2].rotation_count
+    upright = raw = 0
+    for k, (_, image) in enumerate(camera_frames(session, 2, upright=False)):
+        if k % 4:
+            continue
+        raw += len(search.boxes_in(image)) > 0
+        upright += len(search.boxes_in(upright_image(image, turns))) > 0
+    assert upright >= 8 and raw <= 3, (upright, raw)
+
+
+def test_cross_view_check_of_the_frontal_pair_over_the_whole_recording(session, tmp_path):
+    """Cameras 2 and 3 (the pair that sees the face frontally most often) track, 0 and 1 check,
+    all 48 frames. Bounds from the measured values (docs/results.md) with margin: a check that
+    the pair is imported upright and triangulated consistently, not a target."""
+    from cuetrack.evaluation.real_pairs import evaluate_recording, to_markdown
+
+    rows = evaluate_recording(
+        session,
+        ["triangulation_kalman", "triangulation_raw"],
+        pairs=[(2, 3)],
+        work_dir=tmp_path,
+        progress=False,
+    )
+    assert [r.tracker for r in rows] == ["triangulation_kalman", "triangulation_raw"]
+    assert "| 2,3 | triangulation_kalman | 48 |" in to_markdown(rows)
+    for row in rows:
+        assert row.usable and row.frames == 48 and row.frontal_both >= 10
+        assert row.events >= 10
+        assert row.median_face_widths < MEDIAN_BOUND, row
+        assert row.implausible <= IMPLAUSIBLE_BOUND, row
