@@ -17,6 +17,15 @@ from cuetrack.vision.face_search import FaceSearch, FaceSearchConfig
 
 pytestmark = pytest.mark.shared_data
 
+# Cross-view check of cameras 2+3 of 4_cam_recording, measured 2026-12-21: median 4.17 face widths
+# (triangulation_kalman) and 3.94 (triangulation_raw), 13 and 9 implausible frames of 48. Cameras
+# 0 and 1 see the face mostly in profile: their few face detections are often not the face, so
+# every tracker, the raw triangulation too, is about 4 face widths off there, while the ChArUco
+# corners put the geometry within 2 px (test below). The bounds guard against a regression of the
+# import and geometry (a wrong turn or reference is tens of face widths off), not accuracy.
+MEDIAN_BOUND = 6.0  # face widths
+IMPLAUSIBLE_BOUND = 20  # frames of 48
+
 
 @pytest.fixture(scope="module")
 def session(shared_data):
@@ -77,6 +86,31 @@ def test_charuco_corners_reproject_as_well_after_turning_upright(session):
         np.testing.assert_allclose(up_errors, raw_errors, atol=1e-6)
 
 
+def test_the_pair_rig_puts_the_corners_on_every_camera(session):
+    """The rig real_pairs checks with (cameras 2, 3, 0, 1, upright, referenced to camera 2):
+    caliscope's triangulated corners land within 2 px of the corners found in every camera
+    (measured medians 0.78, 1.58, 0.72, 0.49 px)."""
+    from cuetrack.io.caliscope import caliscope_rig
+
+    pixels, points = charuco_corners(session)
+    table = read_camera_array(session)
+    order = [2, 3, 0, 1]
+    rig = caliscope_rig(session, order, upright=True)
+    reference = upright_camera(table[2])
+    for index, cam_id in enumerate(order):
+        raw = table[cam_id]
+        keys = [k for k in pixels if k[0] == cam_id and k[1:] in points]
+        world = np.array([points[k[1:]] for k in keys])
+        uv = np.array([pixels[k] for k in keys])
+        w, h = raw.camera.width, raw.camera.height
+        if raw.rotation_count == 1:
+            uv = np.column_stack([h - 1 - uv[:, 1], uv[:, 0]])
+        elif raw.rotation_count == -1:
+            uv = np.column_stack([uv[:, 1], w - 1 - uv[:, 0]])
+        projected = rig.project(world @ reference.rotation.T + reference.translation)[0][index]
+        assert np.median(np.linalg.norm(projected - uv, axis=1)) < 2.0, cam_id
+
+
 def test_a_frontal_face_detector_sees_camera_2_upright(session):
     """Camera 2 (rotation_count +1): faces in 37 of 48 frames upright, 5 raw (measured, skin
     regions + Viola-Jones); every fourth frame here."""
@@ -110,6 +144,6 @@ def test_cross_view_check_of_the_frontal_pair_over_the_whole_recording(session, 
     assert "| 2,3 | triangulation_kalman | 48 |" in to_markdown(rows)
     for row in rows:
         assert row.usable and row.frames == 48 and row.frontal_both >= 10
-        assert row.events >= 10
+        assert row.events >= 10 and row.coverage >= 0.5
         assert row.median_face_widths < MEDIAN_BOUND, row
         assert row.implausible <= IMPLAUSIBLE_BOUND, row
