@@ -17,7 +17,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from cuetrack.io.calibration import load_rig, read_calibration
+from cuetrack.config.rigs import load_rig
+from cuetrack.io.calibration import read_calibration
 
 pytestmark = pytest.mark.shared_data
 
