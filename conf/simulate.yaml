@@ -1,6 +1,7 @@
 # cuetrack-simulate: render a synthetic stereo scene with exact ground truth into a sequence folder.
 #   cuetrack-simulate scenario=walk out=/tmp/walk
 #   cuetrack-simulate scenario=occlusion seed=3 n_frames=60 width=320 height=240 out=small
+#   cuetrack-simulate family=walk seed=10007 out=/tmp/walk_10007   # a scene family (seed draws it)
 # Every key is typed by cuetrack.sim.schema.SimulateConfig (schema/simulate): typos fail at once.
 defaults:
   - schema/simulate@_here_
@@ -26,6 +27,7 @@ noise:
   std: 2.0              # sensor noise, grey levels
   blur: 0.6             # optical blur, Gaussian sigma in pixels
   right_gain: [1.0, 1.0, 1.0]
+family: null            # a scene family (walk, occlusion, ...): seed draws the whole scene
 out: null               # sequence folder; null: <run dir>/sequence
 overwrite: false
 progress: true

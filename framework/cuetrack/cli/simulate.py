@@ -3,9 +3,12 @@
     cuetrack-simulate scenario=walk out=/data/walk
     cuetrack-simulate scenario=occlusion seed=3 n_frames=60 width=320 height=240 out=small
     cuetrack-simulate scenario=lighting camera.baseline=0.3 noise.std=4 out=bright overwrite=true
+    cuetrack-simulate family=walk seed=10007 out=/data/walk_10007    # a scene family's scene
 
 Scenarios are ``conf/scenario/<name>.yaml`` (``cuetrack.sim.list_scenarios()``); add one there or
-in a ``--config-dir`` folder of your own.
+in a ``--config-dir`` folder of your own. ``family=NAME`` renders scene ``seed`` of a scene
+family instead (``cuetrack.sim.families``): the seed draws every setting, so only ``n_frames``,
+``width``/``height`` (same field of view), ``out``, ``overwrite`` and ``progress`` may be given.
 """
 
 from __future__ import annotations
@@ -28,7 +31,10 @@ def simulate(cfg: Any) -> None:
     from cuetrack.sim.config import n_frames_of, to_simulate_config
     from cuetrack.sim.sequence import render_sequence
 
-    config = to_simulate_config(cfg)
+    if cfg.get("family") is not None:
+        config = family_scene(cfg, _command_line_keys())
+    else:
+        config = to_simulate_config(cfg)
     if config.out is None:
         out = Path(HydraConfig.get().runtime.output_dir) / "sequence"
     else:
@@ -38,6 +44,53 @@ def simulate(cfg: Any) -> None:
         f"{config.scenario.name}: {n_frames_of(config)} frames, {config.width}x{config.height} "
         f"@ {config.fps:g} fps, seed {config.seed} -> {out}"
     )
+
+
+#: Keys a family scene takes from the command line (the seed draws everything else).
+FAMILY_KEYS = ("family", "seed", "n_frames", "width", "height", "out", "overwrite", "progress")
+
+
+def _command_line_keys() -> list[str]:
+    from hydra.core.hydra_config import HydraConfig
+
+    keys = []
+    for override in HydraConfig.get().overrides.task:
+        key = override.split("=", 1)[0].lstrip("+~")
+        keys.append(key)
+    return keys
+
+
+def family_scene(cfg: Any, given: list[str]) -> Any:
+    """The family scene of ``cfg.family`` and ``cfg.seed`` with the few keys a user may set.
+
+    Raises
+    ------
+    ConfigError
+        An unknown family, a seed in no split, or a key the family draws itself.
+    """
+    from cuetrack.errors import ConfigError
+    from cuetrack.sim.families import family_config
+
+    extra = sorted({k for k in given if k.split(".")[0] not in FAMILY_KEYS})
+    if extra:
+        raise ConfigError(
+            f"family={cfg.family}: {', '.join(extra)} cannot be set, the scene seed draws every "
+            f"setting of a family scene (allowed: {', '.join(FAMILY_KEYS)})"
+        )
+    config = family_config(
+        str(cfg.family),
+        int(cfg.seed),
+        n_frames=None if cfg.n_frames is None else int(cfg.n_frames),
+        width=int(cfg.width) if "width" in given else None,
+        height=int(cfg.height) if "height" in given else None,
+    )
+    config.out = None if cfg.out is None else str(cfg.out)
+    config.overwrite = bool(cfg.overwrite)
+    config.progress = bool(cfg.progress)
+    from cuetrack.sim.config import validate
+
+    validate(config)
+    return config
 
 
 @cli_entry

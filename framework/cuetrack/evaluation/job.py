@@ -30,6 +30,8 @@ def identity(cfg: Any, spec: SequenceSpec, overrides: list[str]) -> dict[str, An
         "scene_seed": spec.scene_seed if spec.is_simulated else None,
         "seed": int(cfg.seed),
         "overrides": " ".join(overrides),
+        # A scene family's scene (sequence=family:NAME): which family and split it belongs to.
+        **({"family": spec.family, "split": spec.split} if spec.family is not None else {}),
     }
 
 

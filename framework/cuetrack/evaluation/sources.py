@@ -3,6 +3,8 @@
 ``sequence=PATH`` is a folder; ``sequence=sim:NAME`` (or ``sequence`` unset and
 ``scenario=NAME``) is a simulator scenario, rendered once into the simulator's cache by
 :func:`cuetrack.sim.ensure_sequence` and reused by every later job with the same settings.
+``sequence=family:NAME`` is scene ``scene_seed`` of the scene family ``NAME``
+(:mod:`cuetrack.sim.families`), rendered into the same cache; its label is ``NAME@SEED``.
 """
 
 from __future__ import annotations
@@ -16,6 +18,11 @@ from omegaconf import DictConfig, OmegaConf
 
 from cuetrack.errors import ConfigError
 from cuetrack.evaluation.config import SIM_PREFIX
+
+#: Prefix of a ``sequence`` value that names a scene family (its seed is ``scene_seed``).
+FAMILY_PREFIX = "family:"
+#: ``scene.*`` settings a family scene takes (the seed draws the rest): image size only.
+FAMILY_SCENE_KEYS = ("width", "height")
 
 
 def absolute_path(value: str | os.PathLike[str]) -> Path:
@@ -37,13 +44,15 @@ class SequenceSpec:
         The sequence folder (None for a scenario not rendered yet).
     scenario : str, dict or None
         Simulator scenario (a name, a YAML path, or the scenario config itself); None for a
-        folder.
+        folder; ``family:NAME`` for a family scene.
     scene_seed : int
     n_frames : int or None
     overrides : dict
         Simulator settings (``width``, ``camera``, ...).
     optional : bool
         A folder that may be absent (skip the job with a warning).
+    family : str or None
+        The scene family of a family scene (its seed is ``scene_seed``).
     """
 
     label: str
@@ -53,10 +62,20 @@ class SequenceSpec:
     n_frames: int | None = None
     overrides: dict[str, Any] = field(default_factory=dict)
     optional: bool = False
+    family: str | None = None
 
     @property
     def is_simulated(self) -> bool:
         return self.scenario is not None
+
+    @property
+    def split(self) -> str | None:
+        """``dev`` or ``heldout`` for a family scene (None otherwise)."""
+        if self.family is None:
+            return None
+        from cuetrack.sim.families import split_of
+
+        return split_of(self.scene_seed)
 
     @property
     def missing(self) -> bool:
@@ -76,9 +95,56 @@ def scene_overrides(scene: Any) -> dict[str, Any]:
     return {k: v for k, v in data.items() if v is not None and v != {}}
 
 
+def family_spec(cfg: Any, value: str) -> SequenceSpec:
+    """The spec of ``sequence=family:NAME`` with ``scene_seed`` (checked: family, split, size).
+
+    Raises
+    ------
+    ConfigError
+        An unknown family, a scene seed in no split, or a ``scene.*`` setting the seed draws.
+    """
+    from cuetrack.sim.families import list_families, split_of
+    from cuetrack.sim.schema import CameraConfig, NoiseConfig
+
+    name = value[len(FAMILY_PREFIX) :]
+    if name not in list_families():
+        raise ConfigError(
+            f"sequence='{value}': unknown scene family '{name}'; known: "
+            f"{', '.join(list_families())}"
+        )
+    seed = int(cfg.scene_seed)
+    try:
+        split_of(seed)
+    except ValueError as exc:
+        raise ConfigError(f"scene_seed={seed}: {exc}") from None
+    scene = scene_overrides(cfg.get("scene"))
+    defaults = {
+        "camera": OmegaConf.to_container(OmegaConf.structured(CameraConfig)),
+        "noise": OmegaConf.to_container(OmegaConf.structured(NoiseConfig)),
+    }
+    drawn = sorted(
+        k for k, v in scene.items() if k not in FAMILY_SCENE_KEYS and v != defaults.get(k)
+    )
+    if drawn:
+        raise ConfigError(
+            f"sequence='{value}': scene.{', scene.'.join(drawn)} cannot be set for a family "
+            f"scene (the scene seed draws them; only scene.width and scene.height apply)"
+        )
+    return SequenceSpec(
+        label=f"{name}@{seed}",
+        scenario=value,
+        scene_seed=seed,
+        n_frames=None if cfg.n_frames is None else int(cfg.n_frames),
+        overrides={k: scene[k] for k in FAMILY_SCENE_KEYS if k in scene},
+        family=name,
+    )
+
+
 def sequence_spec(cfg: Any) -> SequenceSpec:
     """The :class:`SequenceSpec` of an eval config (``sequence``, ``scenario``, ``scene``...)."""
     value = cfg.sequence
+    if value is not None and str(value).startswith(FAMILY_PREFIX):
+        return family_spec(cfg, str(value))
     if value is None or str(value).startswith(SIM_PREFIX):
         scenario: str | dict[str, Any]
         if value is None:
@@ -118,6 +184,10 @@ def simulator_config(spec: SequenceSpec) -> Any:
     """Validate a simulated scene's settings without rendering (ConfigError if bad)."""
     from cuetrack.sim.config import compose_config
 
+    if spec.family is not None:
+        from cuetrack.sim.families import family_config
+
+        return family_config(spec.family, spec.scene_seed, n_frames=spec.n_frames, **spec.overrides)
     return compose_config(
         spec.scenario, seed=spec.scene_seed, n_frames=spec.n_frames, **spec.overrides
     )
@@ -130,6 +200,10 @@ def sequence_folder(spec: SequenceSpec) -> Path:
         return spec.folder
     from cuetrack.sim import ensure_sequence
 
+    if spec.family is not None:
+        from cuetrack.sim.sequence import ensure_config_sequence
+
+        return ensure_config_sequence(simulator_config(spec))
     return Path(
         ensure_sequence(
             spec.scenario, seed=spec.scene_seed, n_frames=spec.n_frames, **spec.overrides

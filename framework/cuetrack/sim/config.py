@@ -177,6 +177,13 @@ def _check_keyframes(keys: list[Keyframe], where: str) -> None:
     )
 
 
+def _check_face(name: str | None, where: str) -> None:
+    from cuetrack.sim.textures import list_faces
+
+    if name is not None:
+        _check(name in list_faces(), where, f"one of {list_faces()}, got '{name}'")
+
+
 def validate(cfg: SimulateConfig) -> None:
     """Range and name checks Hydra's types cannot express.
 
@@ -206,6 +213,30 @@ def validate(cfg: SimulateConfig) -> None:
     _check(len(cam.right_rotation) == 3, "camera.right_rotation", "needs 3 angles")
     if cam.principal_point is not None:
         _check(len(cam.principal_point) == 2, "camera.principal_point", "needs (cx, cy)")
+    _check(-90 < cam.yaw < 90, "camera.yaw", "must be within +-90 degrees")
+    _check(-45 < cam.roll < 45, "camera.roll", "must be within +-45 degrees")
+    if cam.right_distortion is not None:
+        _check(
+            len(cam.right_distortion) in (4, 5, 8),
+            "camera.right_distortion",
+            "needs 4, 5 or 8 coefficients",
+        )
+    for side in ("left", "right"):
+        response = getattr(cfg.effects, side)
+        where = f"effects.{side}"
+        _check(
+            len(response.gain) == 3 and all(g >= 0 for g in response.gain),
+            f"{where}.gain",
+            "needs 3 values >= 0",
+        )
+        _check(0.2 <= response.gamma <= 5, f"{where}.gamma", "must be in [0.2, 5]")
+        _check(0 <= response.vignetting < 1, f"{where}.vignetting", "must be in [0, 1)")
+        if response.noise is not None:
+            _check(response.noise >= 0, f"{where}.noise", "must be >= 0")
+    _check(cfg.effects.motion_blur >= 0, "effects.motion_blur", "must be >= 0 seconds")
+    _check(0 <= cfg.effects.jpeg_quality <= 100, "effects.jpeg_quality", "must be in 0..100")
+    _check(cfg.timing.jitter >= 0, "timing.jitter", "must be >= 0")
+    _check(0 <= cfg.timing.drop < 0.5, "timing.drop", "must be in [0, 0.5)")
     _check(cfg.noise.std >= 0, "noise.std", f"must be >= 0, got {cfg.noise.std}")
     _check(cfg.noise.blur >= 0, "noise.blur", f"must be >= 0, got {cfg.noise.blur}")
     _check(len(cfg.noise.right_gain) == 3, "noise.right_gain", "needs 3 values (R, G, B)")
@@ -219,6 +250,9 @@ def validate(cfg: SimulateConfig) -> None:
     _check(0 < room.back < room.depth, "scenario.room.back", "must be inside the room")
     _check(room.floor in FLOOR_TEXTURES, "scenario.room.floor", f"one of {FLOOR_TEXTURES}")
     _check(room.walls in WALL_TEXTURES, "scenario.room.walls", f"one of {WALL_TEXTURES}")
+    for key in ("wall_colour", "floor_colour"):
+        if getattr(room, key) is not None:
+            parse_colour(getattr(room, key), f"scenario.room.{key}")
     for i, person in enumerate([sc.person, *sc.people]):
         where = "scenario.person" if i == 0 else f"scenario.people[{i - 1}]"
         _check_keyframes(person.keyframes, f"{where}.keyframes")
@@ -233,6 +267,13 @@ def validate(cfg: SimulateConfig) -> None:
             f"one of {SHIRT_PATTERNS}",
         )
         _check(person.shirt.period > 0, f"{where}.shirt.period", "must be positive")
+        if person.head_shape is not None:
+            _check(
+                len(person.head_shape) == 3 and all(0.6 <= a <= 1.5 for a in person.head_shape),
+                f"{where}.head_shape",
+                "needs 3 semi-axis factors in [0.6, 1.5]",
+            )
+        _check_face(person.face_image, f"{where}.face_image")
     for i, obj in enumerate(sc.objects):
         where = f"scenario.objects[{i}]"
         _check(obj.shape in OBJECT_SHAPES, f"{where}.shape", f"one of {OBJECT_SHAPES}")
@@ -246,6 +287,7 @@ def validate(cfg: SimulateConfig) -> None:
         parse_colour(obj.colour, f"{where}.colour")
         parse_colour(obj.colour2, f"{where}.colour2")
         _check(obj.period > 0, f"{where}.period", "must be positive")
+        _check_face(obj.face_image, f"{where}.face_image")
         _check_keyframes(obj.keyframes, f"{where}.keyframes")
     for i, key in enumerate(sc.lighting.keys):
         where = f"scenario.lighting.keys[{i}]"
@@ -286,12 +328,42 @@ def n_frames_of(cfg: SimulateConfig) -> int:
     return max(1, int(round(cfg.scenario.duration * cfg.fps)))
 
 
+def _drop_extensions_at_default(data: dict[Any, Any]) -> None:
+    """Remove keys added after renderer version 1 where they hold their default (in place).
+
+    A scene that does not use them then hashes as before they existed: the cache folders of
+    the shipped scenarios keep their names (their pixels are unchanged).
+    """
+    defaults = OmegaConf.to_container(OmegaConf.structured(SimulateConfig), resolve=True)
+    assert isinstance(defaults, dict)
+    for key in ("effects", "timing", "family"):
+        if data.get(key) == defaults[key]:
+            data.pop(key, None)
+    camera = data.get("camera", {})
+    for key in ("yaw", "roll", "right_distortion"):
+        if camera.get(key) == defaults["camera"][key]:
+            camera.pop(key, None)
+    scenario = data.get("scenario", {})
+    for person in [scenario.get("person", {}), *scenario.get("people", [])]:
+        for key in ("head_shape", "face_image"):
+            if person.get(key) is None:
+                person.pop(key, None)
+    for obj in scenario.get("objects", []):
+        if obj.get("face_image") is None:
+            obj.pop("face_image", None)
+    room = scenario.get("room", {})
+    for key in ("wall_colour", "floor_colour"):
+        if room.get(key) is None:
+            room.pop(key, None)
+
+
 def config_hash(cfg: SimulateConfig) -> str:
     """A stable hash of everything that changes the rendered pixels (not ``out``, ``progress``)."""
     data = OmegaConf.to_container(OmegaConf.structured(cfg), resolve=True)
     assert isinstance(data, dict)
     for key in ("out", "overwrite", "progress"):
         data.pop(key, None)
+    _drop_extensions_at_default(data)
     data["n_frames"] = n_frames_of(cfg)
     text = json.dumps({"renderer": RENDERER_VERSION, "config": data}, sort_keys=True)
     return hashlib.sha256(text.encode("utf-8")).hexdigest()

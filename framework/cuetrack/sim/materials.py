@@ -153,13 +153,21 @@ class Hair:
 @dataclass
 class Head:
     """A head: the face photograph on the front (orthographic along the facing direction, local
-    +z), hair everywhere else. Labels face pixels ``face_label`` and the rest ``hair_label``."""
+    +z), hair everywhere else. Labels face pixels ``face_label`` and the rest ``hair_label``.
+
+    ``face_name`` picks the photograph (:func:`cuetrack.sim.textures.list_faces`). With
+    ``blend`` the photo shows only inside its soft face oval and the person's own hair around
+    it (so every identity can have any hair colour); without it, the whole photo as it is (the
+    shipped scenarios' look).
+    """
 
     hair: Hair
     face_label: int
     hair_label: int
     show_face: bool = True
     tint: np.ndarray | None = None  # (3,) BGR multipliers: the photo in another skin colour
+    face_name: str | None = None
+    blend: bool = False
 
     def albedo(self, prim, local, metric, footprint):
         colour, _, _ = self.hair.albedo(prim, local, metric, footprint)
@@ -167,11 +175,13 @@ class Head:
         flat = np.zeros(local.shape[0], dtype=np.float32)
         if not self.show_face:
             return colour, labels, None
-        _, mask = textures.face_texture()
+        _, mask = textures.face_texture(self.face_name)
         front = local[:, 2] > 0
         if np.any(front):
             h, w = mask.shape
-            photo = textures.face_mip(_texels_per_pixel(footprint[front], w, 2 * prim.scale[0]))
+            photo = textures.face_mip(
+                _texels_per_pixel(footprint[front], w, 2 * prim.scale[0]), self.face_name
+            )
             # Local x is the image's right when the person faces the cameras, local y is up.
             col = (local[front, 0] + 1) * 0.5 * (w - 1)
             row = (1 - local[front, 1]) * 0.5 * (h - 1)
@@ -180,6 +190,11 @@ class Head:
                 face = face * np.asarray(self.tint, dtype=np.float32)[None, :]
             # Fade the photo out towards the silhouette seen from the side, into the hair.
             fade = np.clip(local[front, 2] / 0.25, 0, 1)[:, None].astype(np.float32)
+            if self.blend:
+                alpha = textures.sample_bilinear(
+                    textures.face_alpha(self.face_name)[..., None], col, row
+                )
+                fade = fade * alpha
             colour[front] = face * fade + colour[front] * (1 - fade)
             flat[front] = fade[:, 0]
             on_face = textures.sample_bilinear(mask[..., None], col, row)[:, 0] > 0.5
@@ -189,12 +204,16 @@ class Head:
 
 @dataclass
 class FacePicture:
-    """The face photograph on a flat rectangle (a poster): local x, y in [-1, 1]."""
+    """A face photograph on a flat rectangle (a poster): local x, y in [-1, 1]."""
+
+    face_name: str | None = None
 
     def albedo(self, prim, local, metric, footprint):
-        photo, _ = textures.face_texture()
+        photo, _ = textures.face_texture(self.face_name)
         h, w = photo.shape[:2]
-        photo = textures.face_mip(_texels_per_pixel(footprint, w, 2 * prim.scale[0]))
+        photo = textures.face_mip(
+            _texels_per_pixel(footprint, w, 2 * prim.scale[0]), self.face_name
+        )
         col = (local[:, 0] + 1) * 0.5 * (w - 1)
         row = (1 - local[:, 1]) * 0.5 * (h - 1)
         return textures.sample_bilinear(photo, col, row), None, np.ones(local.shape[0], np.float32)

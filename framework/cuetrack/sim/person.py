@@ -16,7 +16,7 @@ from cuetrack.sim.config import parse_colour
 from cuetrack.sim.labels import Part, person_label
 from cuetrack.sim.primitives import Primitive, frame_axes, segment_capsule
 from cuetrack.sim.schema import PersonConfig
-from cuetrack.sim.textures import ValueNoise
+from cuetrack.sim.textures import ValueNoise, face_skin
 
 UP = np.array([0.0, -1.0, 0.0])  # scene frame: y points down
 
@@ -68,7 +68,11 @@ def make_look(person: PersonConfig, index: int, noise: ValueNoise, where: str) -
         shirt = mat.Plain(c1, noise, variation=0.1, scale=30)
     skin = mat.Plain(skin_c, noise, variation=0.05, scale=15)
     # The face photo is recoloured towards this person's skin (identity for the default skin).
-    tint = skin_c / np.array(parse_colour(PHOTO_SKIN, "photo skin"))
+    if person.face_image is None:
+        photo_skin = np.array(parse_colour(PHOTO_SKIN, "photo skin"))
+    else:
+        photo_skin = np.asarray(face_skin(person.face_image), dtype=np.float64)
+    tint = skin_c / photo_skin
     look = PersonLook(
         head=mat.Head(
             mat.Hair(hair_c, noise),
@@ -76,6 +80,8 @@ def make_look(person: PersonConfig, index: int, noise: ValueNoise, where: str) -
             person_label(index, Part.HAIR),
             show_face=person.face,
             tint=None if np.allclose(tint, 1.0, atol=0.02) else tint,
+            face_name=person.face_image,
+            blend=person.face_image is not None,
         ),
         skin=skin,
         shirt=shirt,
@@ -129,6 +135,7 @@ def build_person(
     right, facing = body_axes(yaw)
     down = -UP
     r = person.head_radius
+    shape = HEAD_SHAPE if person.head_shape is None else tuple(person.head_shape)
     phase, amplitude = gait
     swing = np.deg2rad(person.arm_swing) * amplitude * np.sin(phase)
     prims: list[Primitive] = []
@@ -141,7 +148,7 @@ def build_person(
             "ellipsoid",
             head,
             frame_axes(h_right, h_up),
-            r * np.array(HEAD_SHAPE),
+            r * np.array(shape),
             look.head,
             look.label(Part.HAIR),
         )

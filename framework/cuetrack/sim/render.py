@@ -22,7 +22,7 @@ from cuetrack.errors import ConfigError
 from cuetrack.geometry.camera import Camera
 from cuetrack.sim import textures
 from cuetrack.sim.config import parse_colour
-from cuetrack.sim.labels import Label, head_mask
+from cuetrack.sim.labels import PERSON_BASE, Label, head_mask
 from cuetrack.sim.primitives import LocalRays, Primitive, apply_matrix, intersect, surface
 from cuetrack.sim.scene import CameraPose, Lighting, Scene
 
@@ -103,6 +103,24 @@ class _CameraBuffers:
         self.depth = np.empty((cam.height, cam.width), np.float32)
         self.radiance = np.empty((cam.height, cam.width, 3), np.float32)
         self.labels = np.empty((cam.height, cam.width), np.uint8)
+
+    @lru_cache(maxsize=4)  # noqa: B019 - one renderer's buffers, a handful of strengths
+    def vignette(self, strength: float) -> np.ndarray:
+        """``(H, W) float32`` radial brightness falloff: 1 at the centre, ``1 - strength`` in
+        the corners (smooth, ``1 - s r^4`` of the normalised radius)."""
+        rows, cols = np.mgrid[0 : self.height, 0 : self.width].astype(np.float32)
+        cx, cy = (self.width - 1) / 2.0, (self.height - 1) / 2.0
+        r2 = ((cols - cx) ** 2 + (rows - cy) ** 2) / (cx * cx + cy * cy)
+        return (1.0 - np.float32(strength) * r2 * r2).astype(np.float32)
+
+    def project(self, scene_points: np.ndarray) -> np.ndarray | None:
+        """Pixels ``(N, 2)`` of scene-frame points ``(N, 3)``, or None if any is behind."""
+        pc = (np.asarray(scene_points, dtype=np.float64) - self.origin) @ self.pose.R.T
+        if np.any(pc[:, 2] <= 0.05):
+            return None
+        cam = self.pose.camera
+        uv, _ = cv2.projectPoints(pc, np.zeros(3), np.zeros(3), cam.K, cam.D)
+        return uv.reshape(-1, 2)
 
     def window(self, prim: Primitive) -> tuple[int, int, int, int] | None:
         """Pixel box ``(r0, r1, c0, c1)`` (end exclusive) that contains the primitive, or None."""
@@ -216,6 +234,14 @@ class Room:
             (2, 0): np.array(parse_colour("#b8b0a8", "wall")),
         }
         self.ceiling = np.array(parse_colour("#dcdcd6", "ceiling"))
+        if room.floor_colour is not None:
+            self.floor_colour = np.array(parse_colour(room.floor_colour, "room.floor_colour"))
+            self.wood = (self.floor_colour, self.floor_colour * 0.6)
+        if room.wall_colour is not None:
+            base = np.array(parse_colour(room.wall_colour, "room.wall_colour"))
+            # Each wall a slightly different shade, as walls lit from different sides are.
+            for k, key in enumerate(self.walls):
+                self.walls[key] = np.clip(base * (1.0 - 0.06 * k), 0.0, 1.0)
 
     def hit(
         self, origin: np.ndarray, dirs: np.ndarray
@@ -329,6 +355,7 @@ class StereoRenderer:
         light = scene.lighting(t, rng)
         prims = scene.dynamic_primitives(t)
         noise_cfg = scene.cfg.noise
+        effects = scene.cfg.effects
         images, label_images = [], []
         head_pixels = np.zeros(2, dtype=np.int64)
         head_area = np.zeros(2, dtype=np.int64)
@@ -341,16 +368,83 @@ class StereoRenderer:
                 if k == 0:  # the tracked head
                     head_area[c] = hits
             head_pixels[c] = int(np.count_nonzero(head_mask(labels)))
+            response = (effects.left, effects.right)[c]
             gain = light.gain_bgr.astype(np.float32) * np.float32(255.0)
             if c == 1:
                 gain = gain * np.asarray(noise_cfg.right_gain[::-1], dtype=np.float32)
+            if response.gain != [1.0, 1.0, 1.0]:
+                gain = gain * np.asarray(response.gain[::-1], dtype=np.float32)
             image = radiance * gain
+            if response.vignetting > 0:
+                image *= buffers.vignette(response.vignetting)[..., None]
+            if effects.motion_blur > 0:
+                image = self._motion_blur(buffers, image, labels, t, effects.motion_blur)
             if noise_cfg.blur > 0:
                 image = cv2.GaussianBlur(image, (0, 0), float(noise_cfg.blur))
-            if noise_cfg.std > 0:
-                image += rng.standard_normal(image.shape, dtype=np.float32) * np.float32(
-                    noise_cfg.std
+            std = noise_cfg.std if response.noise is None else response.noise
+            if std > 0:
+                image += rng.standard_normal(image.shape, dtype=np.float32) * np.float32(std)
+            if response.gamma != 1.0:
+                image = np.float32(255.0) * (np.clip(image, 0, 255) / np.float32(255.0)) ** (
+                    np.float32(1.0 / response.gamma)
                 )
-            images.append(np.clip(image + np.float32(0.5), 0, 255).astype(np.uint8))
+            out = np.clip(image + np.float32(0.5), 0, 255).astype(np.uint8)
+            if effects.jpeg_quality > 0:
+                ok, data = cv2.imencode(
+                    ".jpg", out, [cv2.IMWRITE_JPEG_QUALITY, int(effects.jpeg_quality)]
+                )
+                decoded = cv2.imdecode(data, cv2.IMREAD_COLOR) if ok else None
+                assert decoded is not None
+                out = decoded.astype(np.uint8, copy=False)
+            images.append(out)
             label_images.append(labels)
         return RenderedFrame(images, label_images, head_pixels, head_area)
+
+    def _motion_blur(
+        self,
+        buffers: _CameraBuffers,
+        image: np.ndarray,
+        labels: np.ndarray,
+        t: float,
+        exposure: float,
+    ) -> np.ndarray:
+        """Smear each person's pixels along the image motion of their head during the exposure
+        ``(t - exposure, t]`` (a line kernel; the label images stay sharp)."""
+        out = image
+        for k, path in enumerate(self.scene.trajectories):
+            ends = np.stack([path.at(t - exposure)[:3], path.at(t)[:3]])
+            scene_points = np.column_stack([ends[:, 0], -ends[:, 1], ends[:, 2]])
+            uv = buffers.project(scene_points)
+            if uv is None:
+                continue
+            step = uv[1] - uv[0]
+            length = float(np.hypot(*step))
+            if length < 1.0:
+                continue
+            size = int(np.ceil(length)) | 1
+            kernel = np.zeros((size, size), np.float32)
+            half = (size - 1) / 2.0
+            d = step / length
+            cv2.line(
+                kernel,
+                (int(round(half - d[0] * half)), int(round(half - d[1] * half))),
+                (int(round(half + d[0] * half)), int(round(half + d[1] * half))),
+                1.0,
+                1,
+                cv2.LINE_AA,
+            )
+            kernel /= kernel.sum()
+            person = (labels // PERSON_BASE) == k + 1
+            if not np.any(person):
+                continue
+            rows, cols = np.nonzero(person)
+            r0, r1 = max(0, rows.min() - size), min(image.shape[0], rows.max() + size + 1)
+            c0, c1 = max(0, cols.min() - size), min(image.shape[1], cols.max() + size + 1)
+            window = out[r0:r1, c0:c1]
+            smeared = cv2.filter2D(window, -1, kernel, borderType=cv2.BORDER_REPLICATE)
+            # The smear covers the person and the band it moved through.
+            reach = cv2.dilate(person[r0:r1, c0:c1].astype(np.uint8), np.ones((size, size)))
+            weight = cv2.GaussianBlur(reach.astype(np.float32), (0, 0), max(0.5, size / 6))
+            out = out.copy() if out is image else out
+            out[r0:r1, c0:c1] = window * (1 - weight[..., None]) + smeared * weight[..., None]
+        return out

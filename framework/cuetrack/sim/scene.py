@@ -19,7 +19,14 @@ from cuetrack.randomness import rng_for
 from cuetrack.sim import materials as mat
 from cuetrack.sim.config import focal_of, n_frames_of, parse_colour
 from cuetrack.sim.labels import Label
-from cuetrack.sim.person import PersonLook, body_axes, build_person, head_centre_scene, make_look
+from cuetrack.sim.person import (
+    HEAD_SHAPE,
+    PersonLook,
+    body_axes,
+    build_person,
+    head_centre_scene,
+    make_look,
+)
 from cuetrack.sim.primitives import Primitive, frame_axes
 from cuetrack.sim.schema import ObjectConfig, SimulateConfig
 from cuetrack.sim.textures import ValueNoise
@@ -44,6 +51,38 @@ def pitch_rotation(pitch_deg: float) -> np.ndarray:
     c, s = np.cos(p), np.sin(p)
     # Rows are the camera axes in the scene frame: x = (1,0,0), y = (0,c,-s), z = (0,s,c).
     return np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]])
+
+
+def camera_rotation(pitch_deg: float, yaw_deg: float = 0.0, roll_deg: float = 0.0) -> np.ndarray:
+    """Scene-to-camera rotation: turned right by ``yaw``, then looking down by ``pitch``, then
+    rolled by ``roll`` about the optical axis (degrees). Yaw and roll 0: :func:`pitch_rotation`."""
+    R = pitch_rotation(pitch_deg)
+    if yaw_deg:
+        y = np.deg2rad(yaw_deg)
+        cy, sy = np.cos(y), np.sin(y)
+        # Rows: the yawed camera's x = (cos, 0, -sin) and z = (sin, 0, cos) in the scene frame.
+        R = R @ np.array([[cy, 0.0, -sy], [0.0, 1.0, 0.0], [sy, 0.0, cy]])
+    if roll_deg:
+        r = np.deg2rad(roll_deg)
+        cr, sr = np.cos(r), np.sin(r)
+        R = np.array([[cr, sr, 0.0], [-sr, cr, 0.0], [0.0, 0.0, 1.0]]) @ R
+    return R
+
+
+def frame_times(cfg: SimulateConfig, n_frames: int) -> np.ndarray | None:
+    """``(F,)`` frame times (seconds) with the config's timing jitter and dropped frames, or None
+    for exact ``frame / fps`` timing (no jitter, no drops)."""
+    timing = cfg.timing
+    if timing.jitter <= 0 and timing.drop <= 0:
+        return None
+    rng = rng_for(cfg.seed, "sim.timing")
+    period = 1.0 / float(cfg.fps)
+    # A dropped frame: the camera skips one period before the next delivered frame.
+    slots = np.arange(n_frames) + np.cumsum(rng.random(n_frames) < timing.drop)
+    slots[0] = 0
+    offsets = np.clip(rng.normal(0.0, timing.jitter, n_frames), -0.4, 0.4)
+    offsets[0] = 0.0
+    return (slots + offsets) * period
 
 
 @dataclass
@@ -87,6 +126,7 @@ class Scene:
         self.cfg = cfg
         self.fps = float(cfg.fps)
         self.n_frames = n_frames_of(cfg)
+        self.times = frame_times(cfg, self.n_frames)
         self.rig, self.poses = self._make_rig(cfg)
         sc = cfg.scenario
         jitter_rng = rng_for(cfg.seed, "sim.jitter")
@@ -124,12 +164,17 @@ class Scene:
         focal = focal_of(cfg)
         left = Camera(intrinsics(focal), distortion, w, h)
         right_focal = focal if cam.right_focal is None else cam.right_focal
-        right = Camera(intrinsics(right_focal), distortion, w, h)
+        right_distortion = (
+            distortion
+            if cam.right_distortion is None
+            else np.asarray(cam.right_distortion, dtype=np.float64)
+        )
+        right = Camera(intrinsics(right_focal), right_distortion, w, h)
         R_lr = _rotation_xyz(cam.right_rotation)
         centre_right_in_left = np.array([cam.baseline, 0.0, 0.0])
         T_lr = -R_lr @ centre_right_in_left
         rig = Rig.stereo(left, right, R_lr, T_lr)
-        R_left = pitch_rotation(cam.pitch)
+        R_left = camera_rotation(cam.pitch, cam.yaw, cam.roll)
         C_left = np.array([0.0, -cam.height, 0.0])
         poses = [
             CameraPose(left, R_left, C_left),
@@ -144,8 +189,17 @@ class Scene:
 
     # ------------------------------------------------------------------ time
     def time_of(self, frame_index: int) -> float:
-        """Timestamp of a frame, seconds (``frame / fps``)."""
+        """Timestamp of a frame, seconds (``frame / fps``, or with the config's timing jitter
+        and dropped frames)."""
+        if self.times is not None and 0 <= frame_index < self.n_frames:
+            return float(self.times[frame_index])
         return frame_index / self.fps
+
+    def all_times(self) -> np.ndarray:
+        """``(F,)`` every frame's timestamp, seconds."""
+        if self.times is not None:
+            return self.times.copy()
+        return np.arange(self.n_frames) / self.fps
 
     def truth(self, t: float) -> np.ndarray:
         """``(4,)`` head centre (left-camera metres) and radius of the tracked person at ``t``."""
@@ -153,20 +207,34 @@ class Scene:
         xyz = self.scene_to_left(centre[None, :])[0]
         return np.array([*xyz, self.people[0].head_radius])
 
-    def facing(self, t: float) -> float:
+    def facing(self, t: float, camera: int = 0) -> float:
         """Cosine of the angle between the tracked head's facing direction and the direction to
-        the left camera: 1 looking straight at it, 0 in profile, -1 back turned."""
+        camera ``camera`` (0: left): 1 looking straight at it, 0 in profile, -1 back turned."""
         pose = self.trajectories[0].at(t)
         head = head_centre_scene(pose)
         _, facing = body_axes(float(pose[3] + pose[4]))
         pitch = float(pose[5])
         facing = facing * np.cos(pitch) - UP * np.sin(pitch)
-        to_camera = self.poses[0].centre - head
+        to_camera = self.poses[camera].centre - head
         return float(facing @ to_camera / np.linalg.norm(to_camera))
+
+    def face_widths(self, t: float) -> np.ndarray:
+        """``(2,)`` projected width (pixels) of the tracked head's face in each camera: the head
+        ellipsoid's width at its centre's depth (0 where the centre is behind the camera)."""
+        person = self.people[0]
+        shape = person.head_shape if person.head_shape is not None else HEAD_SHAPE
+        half_width = person.head_radius * float(shape[0])
+        centre = head_centre_scene(self.trajectories[0].at(t))
+        widths = np.zeros(2)
+        for c, pose in enumerate(self.poses):
+            depth = float((pose.R @ (centre - pose.centre))[2])
+            if depth > 0.05:
+                widths[c] = 2.0 * half_width * pose.camera.focal / depth
+        return widths
 
     def truth_table(self) -> np.ndarray:
         """``(F, 4)`` ground truth of every frame."""
-        times = np.arange(self.n_frames) / self.fps
+        times = self.all_times()
         poses = self.trajectories[0].at(times)
         centres = np.column_stack([poses[:, 0], -poses[:, 1], poses[:, 2]])
         xyz = self.scene_to_left(centres)
@@ -223,7 +291,7 @@ class Scene:
         c1 = np.array(parse_colour(obj.colour, f"{where}.colour"))
         c2 = np.array(parse_colour(obj.colour2, f"{where}.colour2"))
         if obj.texture == "face":
-            return mat.FacePicture()
+            return mat.FacePicture(obj.face_image)
         if obj.texture == "stripes":
             return mat.Striped(c1, c2, obj.period, self.noise)
         if obj.texture == "checks":

@@ -73,6 +73,13 @@ class PersonConfig:
         False: the head shows hair all round (a person never seen from the front).
     arm_swing : float
         Degrees the arms and legs swing while walking.
+    head_shape : list of float or None
+        Head ellipsoid semi-axes (width, height, depth) as multiples of ``head_radius``; None:
+        the default shape (0.95, 1.15, 1.0). Scene families vary it so that no cue can rely on
+        one head shape.
+    face_image : str or None
+        Face photograph on the front of the head: a name of :func:`cuetrack.sim.textures.
+        list_faces` (``face``, ``hopper``, ...); None: ``face`` (the astronaut portrait).
     """
 
     keyframes: list[Keyframe] = field(default_factory=lambda: [Keyframe()])
@@ -83,6 +90,8 @@ class PersonConfig:
     shirt: ShirtConfig = field(default_factory=ShirtConfig)
     face: bool = True
     arm_swing: float = 18.0
+    head_shape: Optional[list[float]] = None
+    face_image: Optional[str] = None
 
 
 @dataclass
@@ -102,6 +111,8 @@ class ObjectConfig:
         ``#rrggbb``.
     keyframes : list of Keyframe
         Centre and yaw over time; one keyframe is a static object.
+    face_image : str or None
+        The photograph of a ``face`` texture (as :attr:`PersonConfig.face_image`).
     """
 
     shape: str = "box"
@@ -111,6 +122,7 @@ class ObjectConfig:
     colour2: str = "#3a3a3a"
     period: float = 0.1
     keyframes: list[Keyframe] = field(default_factory=lambda: [Keyframe(y=0.9)])
+    face_image: Optional[str] = None
 
 
 @dataclass
@@ -161,7 +173,12 @@ class FaultConfig:
 
 @dataclass
 class RoomConfig:
-    """An axis-aligned room (metres); the cameras stand ``back`` metres in front of its back wall."""
+    """An axis-aligned room (metres); the cameras stand ``back`` metres in front of its back wall.
+
+    ``floor``: tiles | wood | plain; ``walls``: wallpaper | plain | stripes. ``wall_colour`` and
+    ``floor_colour`` (``#rrggbb``) replace the default colours of the walls (each wall a slightly
+    different shade of it) and the floor; None keeps them.
+    """
 
     width: float = 7.0
     depth: float = 7.5
@@ -169,6 +186,8 @@ class RoomConfig:
     back: float = 0.6
     floor: str = "tiles"
     walls: str = "wallpaper"
+    wall_colour: Optional[str] = None
+    floor_colour: Optional[str] = None
 
 
 @dataclass
@@ -237,6 +256,13 @@ class CameraConfig:
         to the left: real rigs are never exactly parallel.
     right_focal : float or None
         The right camera's focal length (None: ``focal``).
+    yaw : float
+        Degrees the left camera is turned to the right (a toed-in rig: the right camera's
+        ``right_rotation`` turns it back to the left).
+    roll : float
+        Degrees the left camera is rolled about its optical axis (clockwise in the image).
+    right_distortion : list of float or None
+        The right camera's distortion (None: ``distortion``).
     """
 
     focal: Optional[float] = None
@@ -247,6 +273,9 @@ class CameraConfig:
     pitch: float = 5.0
     right_rotation: list[float] = field(default_factory=lambda: [0.2, -0.5, 0.1])
     right_focal: Optional[float] = None
+    yaw: float = 0.0
+    roll: float = 0.0
+    right_distortion: Optional[list[float]] = None
 
 
 @dataclass
@@ -257,6 +286,65 @@ class NoiseConfig:
     std: float = 2.0
     blur: float = 0.6
     right_gain: list[float] = field(default_factory=lambda: [1.0, 1.0, 1.0])
+
+
+@dataclass
+class CameraResponse:
+    """One camera's colour response, applied to the rendered radiance.
+
+    Attributes
+    ----------
+    gain : list of float
+        RGB multipliers: exposure gain times white balance (real webcams never agree).
+    gamma : float
+        Output ``255 * (v / 255) ** (1 / gamma)``; 1: linear.
+    vignetting : float
+        Fraction of brightness lost in the image corners (``cos^4``-like radial falloff).
+    noise : float or None
+        Sensor noise, grey levels (None: ``noise.std``).
+    """
+
+    gain: list[float] = field(default_factory=lambda: [1.0, 1.0, 1.0])
+    gamma: float = 1.0
+    vignetting: float = 0.0
+    noise: Optional[float] = None
+
+
+@dataclass
+class EffectsConfig:
+    """Camera effects beyond :class:`NoiseConfig` (identity by default).
+
+    Attributes
+    ----------
+    left, right : CameraResponse
+        Each camera's response (the right camera's ``noise.right_gain`` still applies).
+    motion_blur : float
+        Exposure time, seconds: moving people and objects are smeared along their image motion
+        over it (0: sharp).
+    jpeg_quality : int
+        Each image goes through JPEG compression at this quality (1-100); 0: none.
+    """
+
+    left: CameraResponse = field(default_factory=CameraResponse)
+    right: CameraResponse = field(default_factory=CameraResponse)
+    motion_blur: float = 0.0
+    jpeg_quality: int = 0
+
+
+@dataclass
+class TimingConfig:
+    """Frame timing of a real camera: jitter and dropped frames (timestamps.csv shows them).
+
+    Attributes
+    ----------
+    jitter : float
+        Standard deviation of each frame's time offset, in frame periods (clipped to +-0.4).
+    drop : float
+        Probability that the camera drops a frame: the next frame comes one period later.
+    """
+
+    jitter: float = 0.0
+    drop: float = 0.0
 
 
 @dataclass
@@ -275,6 +363,13 @@ class SimulateConfig:
     camera : CameraConfig
     noise : NoiseConfig
     scenario : ScenarioConfig
+    effects : EffectsConfig
+        Per-camera colour response, motion blur, JPEG compression.
+    timing : TimingConfig
+        Timestamp jitter and dropped frames.
+    family : str or None
+        A scene family (:func:`cuetrack.sim.families.list_families`): the scene is drawn from
+        ``seed`` by :func:`cuetrack.sim.families.draw_scene` instead of ``scenario``.
     out : str or None
         Sequence folder to write; None: ``sequence/`` in the run folder.
     overwrite : bool
@@ -291,6 +386,9 @@ class SimulateConfig:
     camera: CameraConfig = field(default_factory=CameraConfig)
     noise: NoiseConfig = field(default_factory=NoiseConfig)
     scenario: ScenarioConfig = field(default_factory=ScenarioConfig)
+    effects: EffectsConfig = field(default_factory=EffectsConfig)
+    timing: TimingConfig = field(default_factory=TimingConfig)
+    family: Optional[str] = None
     out: Optional[str] = None
     overwrite: bool = False
     progress: bool = True

@@ -10,6 +10,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 from omegaconf import DictConfig
 
 from cuetrack.errors import ConfigError
@@ -23,7 +24,37 @@ log = logging.getLogger(__name__)
 
 #: Optional extra file of a simulated sequence: per-frame visibility of the tracked head.
 VISIBILITY_FILE = "visibility.csv"
-VISIBILITY_HEADER = "frame,visible_left,visible_right,pixels_left,pixels_right,facing"
+VISIBILITY_HEADER = (
+    "frame,visible_left,visible_right,pixels_left,pixels_right,facing,"
+    "face_width_left,face_width_right,frontal_left,frontal_right"
+)
+#: A face is frontal to a camera when turned within this angle of it (degrees) ...
+FRONTAL_ANGLE = 30.0
+#: ... and at least this fraction of the head is visible in that image.
+FRONTAL_VISIBLE = 0.5
+
+
+def visibility_row(source: SimulatedSource, index: int, rendered: RenderedFrame) -> str:
+    """One line of visibility.csv: the tracked head's visible fraction and pixels per camera,
+    how much it faces the left camera, its projected face width (pixels, 0 where no pixel of
+    the head is visible) and whether the face is frontal to each camera (1/0)."""
+    t = source.timestamp(index)
+    fractions = [
+        rendered.head_pixels[c] / rendered.head_area[c] if rendered.head_area[c] else 0.0
+        for c in range(2)
+    ]
+    widths = source.scene.face_widths(t)
+    cos_frontal = np.cos(np.deg2rad(FRONTAL_ANGLE))
+    frontal = [
+        int(source.scene.facing(t, c) >= cos_frontal and fractions[c] >= FRONTAL_VISIBLE)
+        for c in range(2)
+    ]
+    widths = np.where(rendered.head_pixels > 0, widths, 0.0)
+    return (
+        f"{index},{fractions[0]:.4f},{fractions[1]:.4f},{rendered.head_pixels[0]},"
+        f"{rendered.head_pixels[1]},{source.scene.facing(t):.4f},"
+        f"{widths[0]:.1f},{widths[1]:.1f},{frontal[0]},{frontal[1]}"
+    )
 
 
 def render_sequence(
@@ -38,8 +69,9 @@ def render_sequence(
 
     Writes ``calibration.yml``, ``left/`` and ``right/`` (PNG), ``sequence.yml``,
     ``timestamps.csv``, ``groundtruth.csv`` (head centre and radius of every frame, left-camera
-    metres) and ``visibility.csv`` (an optional extra: the fraction and number of the head's
-    pixels visible per image, and how much the head faces the left camera).
+    metres) and ``visibility.csv`` (an optional extra, :func:`visibility_row`: the fraction and
+    number of the head's pixels visible per image, how much the head faces the left camera, the
+    projected face width and whether the face is frontal, per camera).
 
     A ``missing`` camera fault is written as a zero-byte image file: readers see an unreadable
     frame, as from a real camera that dropped it.
@@ -102,16 +134,7 @@ def render_sequence(
                 truth = source.truth_at(index)
                 assert truth is not None
                 writer.write_truth(index, truth[:3], float(truth[3]))
-                fractions = [
-                    rendered.head_pixels[c] / rendered.head_area[c]
-                    if rendered.head_area[c]
-                    else 0.0
-                    for c in range(2)
-                ]
-                rows.append(
-                    f"{index},{fractions[0]:.4f},{fractions[1]:.4f},{rendered.head_pixels[0]},"
-                    f"{rendered.head_pixels[1]},{source.scene.facing(source.timestamp(index)):.4f}"
-                )
+                rows.append(visibility_row(source, index, rendered))
                 if on_frame is not None:
                     on_frame(index, rendered)
                 bar.update(1)
@@ -163,6 +186,18 @@ def ensure_sequence(
         The sequence folder.
     """
     config = compose_config(scenario, seed=seed, n_frames=n_frames, **overrides)
+    return ensure_config_sequence(config, cache_dir)
+
+
+def ensure_config_sequence(
+    config: SimulateConfig, cache_dir: str | os.PathLike[str] | None = None
+) -> Path:
+    """The sequence folder of a full simulator config (a family scene), rendered once.
+
+    As :func:`ensure_sequence` (same cache, same keys), for a :class:`SimulateConfig` that is
+    already composed, e.g. :func:`cuetrack.sim.families.draw_scene`'s.
+    """
+    validate(config)
     root = Path(cache_dir) if cache_dir is not None else default_cache_dir()
     target = root / cache_key(config)
     if target.is_dir():

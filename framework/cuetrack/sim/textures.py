@@ -154,16 +154,39 @@ def _asset_path(name: str) -> Path:
     return Path(str(importlib.resources.files("cuetrack.sim").joinpath("assets", name)))
 
 
-@lru_cache(maxsize=1)
-def face_texture() -> tuple[np.ndarray, np.ndarray]:
-    """The face photograph as ``(H, W, 3) float32`` BGR in [0, 1] and its face mask ``(H, W)``.
+#: The default face (``face.png``); the others are ``face_<name>.png`` (see assets/NOTICE.txt).
+DEFAULT_FACE = "face"
+
+
+def list_faces() -> list[str]:
+    """Names of the face photographs in the assets: ``face`` (the default) and the others."""
+    folder = importlib.resources.files("cuetrack.sim").joinpath("assets")
+    files = [p.name for p in folder.iterdir()]
+    others = sorted(f[len("face_") : -len(".png")] for f in files if f.startswith("face_"))
+    return [DEFAULT_FACE, *(n for n in others if f"face_{n}.png" in files)]
+
+
+def _face_file(name: str | None) -> str:
+    if name is None or name == DEFAULT_FACE:
+        return FACE_ASSET
+    return f"face_{name}.png"
+
+
+@lru_cache(maxsize=32)
+def face_texture(name: str | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """A face photograph as ``(H, W, 3) float32`` BGR in [0, 1] and its face mask ``(H, W)``.
+
+    ``name``: one of :func:`list_faces` (None: the default). Every face asset has the layout of
+    the default one (hair above, the face oval from 19 % of the height to the chin at the bottom
+    edge, cheek to cheek 80 % of the width), so one mask formula serves them all.
 
     The mask is 1 on the face (skin, eyes, mouth) and 0 on hair, from the photo's colours: the
     label image calls the first ``FACE``, the second ``HAIR``.
     """
-    image = cv2.imread(str(_asset_path(FACE_ASSET)), cv2.IMREAD_COLOR)
+    path = _asset_path(_face_file(name))
+    image = cv2.imread(str(path), cv2.IMREAD_COLOR)
     if image is None:  # pragma: no cover - a broken installation
-        raise FileNotFoundError(f"face texture missing: {_asset_path(FACE_ASSET)}")
+        raise FileNotFoundError(f"face texture missing: {path}")
     texture = image.astype(np.float32) / 255.0
     h, w = image.shape[:2]
     rows, cols = np.mgrid[0:h, 0:w]
@@ -179,9 +202,28 @@ MIP_STEP = 2**0.5
 MIP_LEVELS = 10
 
 
-@lru_cache(maxsize=1)
-def _face_pyramid() -> tuple[np.ndarray, ...]:
-    photo, _ = face_texture()
+@lru_cache(maxsize=32)
+def face_alpha(name: str | None = None) -> np.ndarray:
+    """``(H, W) float32`` soft face oval of a photo: 1 inside, 0 on its hair and background."""
+    _, mask = face_texture(name)
+    h, w = mask.shape
+    # Slightly larger than the label mask (the forehead up to the hairline), with a soft edge.
+    grown = cv2.dilate(mask, np.ones((max(3, h // 12),) * 2, np.uint8))
+    return cv2.GaussianBlur(grown, (0, 0), max(1.0, h / 40.0)).astype(np.float32)
+
+
+@lru_cache(maxsize=32)
+def face_skin(name: str | None = None) -> np.ndarray:
+    """``(3,)`` BGR median colour of a face photo's cheeks and nose (for recolouring it)."""
+    photo, _ = face_texture(name)
+    h, w = photo.shape[:2]
+    patch = photo[int(0.55 * h) : int(0.75 * h), int(0.3 * w) : int(0.7 * w)]
+    return np.median(patch.reshape(-1, 3), axis=0)
+
+
+@lru_cache(maxsize=32)
+def _face_pyramid(name: str | None = None) -> tuple[np.ndarray, ...]:
+    photo, _ = face_texture(name)
     h, w = photo.shape[:2]
     levels = [photo]
     for k in range(1, MIP_LEVELS):
@@ -196,9 +238,9 @@ def _face_pyramid() -> tuple[np.ndarray, ...]:
     return tuple(levels)
 
 
-def face_mip(texels_per_pixel: float) -> np.ndarray:
+def face_mip(texels_per_pixel: float, name: str | None = None) -> np.ndarray:
     """The face photo prefiltered for ``texels_per_pixel`` (>= 1 means minification), (H, W, 3)."""
-    pyramid = _face_pyramid()
+    pyramid = _face_pyramid(name)
     if not texels_per_pixel > 1.0:
         return pyramid[0]
     level = int(round(np.log(texels_per_pixel) / np.log(MIP_STEP)))
