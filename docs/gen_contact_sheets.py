@@ -1,7 +1,8 @@
 """Write the scene families' contact sheets: ``docs/results/families/<family>.png``.
 
-Each sheet shows the first frame (left and right camera) of development seeds 0-7 of one family,
-labelled with family, seed and split, so that one sees what a family's seed varies.
+Each sheet shows the first frame (left camera; with --right the right camera beside it) of
+development seeds 0-7 of one family, labelled with family, seed, split, image size and frame
+rate, so that one sees what a family's seed varies.
 
     .venv/bin/python docs/gen_contact_sheets.py                 # every family
     .venv/bin/python docs/gen_contact_sheets.py walk fast       # some
@@ -23,7 +24,7 @@ from cuetrack.sim.families import draw_scene, list_families, split_of
 from cuetrack.sim.source import SimulatedSource
 
 THUMB = (160, 120)  # width, height of one camera's thumbnail
-LABEL_HEIGHT = 16
+LABEL_HEIGHT = 26
 COLUMNS = 4
 SPLIT_NAMES = {"dev": "development split", "heldout": "held-out split"}
 
@@ -40,26 +41,29 @@ def thumbnail(image: np.ndarray) -> np.ndarray:
     return tile
 
 
-def cell(family: str, seed: int) -> np.ndarray:
-    """Left and right first frames of one scene with a label line above."""
+def cell(family: str, seed: int, right: bool = False) -> np.ndarray:
+    """The first frame of one scene (left camera, or left and right) under a two-line label."""
     cfg = draw_scene(family, seed)
     images = SimulatedSource(cfg).images(0)
-    tiles = [
-        thumbnail(im if im is not None else np.zeros((120, 160, 3), np.uint8)) for im in images
-    ]
-    body = np.hstack([tiles[0], np.full((THUMB[1], 2, 3), 255, np.uint8), tiles[1]])
+    blank = np.zeros((THUMB[1], THUMB[0], 3), np.uint8)
+    tiles = [thumbnail(im) if im is not None else blank for im in images[: 2 if right else 1]]
+    gap = np.full((THUMB[1], 2, 3), 255, np.uint8)
+    body = np.hstack([tiles[0], gap, tiles[1]]) if right else tiles[0]
     label = np.full((LABEL_HEIGHT, body.shape[1], 3), 255, np.uint8)
-    text = (
-        f"{family} seed {seed} ({SPLIT_NAMES[split_of(seed)]}) "
-        f"{cfg.width}x{cfg.height} {cfg.fps:g}fps"
+    lines = (
+        f"{family} seed {seed}, {SPLIT_NAMES[split_of(seed)]}",
+        f"{cfg.width}x{cfg.height}, {cfg.fps:g} fps, {cfg.scenario.duration:g} s",
     )
-    cv2.putText(label, text, (3, 12), cv2.FONT_HERSHEY_SIMPLEX, 0.33, (0, 0, 0), 1, cv2.LINE_AA)
+    for k, text in enumerate(lines):
+        cv2.putText(
+            label, text, (2, 10 + 12 * k), cv2.FONT_HERSHEY_SIMPLEX, 0.32, (0, 0, 0), 1, cv2.LINE_AA
+        )
     return np.vstack([label, body])
 
 
-def contact_sheet(family: str, seeds: list[int]) -> np.ndarray:
+def contact_sheet(family: str, seeds: list[int], right: bool = False) -> np.ndarray:
     """A grid of :func:`cell` of every seed, COLUMNS per row, white gaps."""
-    cells = [cell(family, s) for s in seeds]
+    cells = [cell(family, s, right) for s in seeds]
     gap = 4
     h, w = cells[0].shape[:2]
     rows = -(-len(cells) // COLUMNS)
@@ -75,6 +79,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("families", nargs="*", default=list_families())
     parser.add_argument("--seeds", type=int, nargs="+", default=list(range(8)))
+    parser.add_argument("--right", action="store_true", help="show the right camera too")
     parser.add_argument(
         "--out", type=Path, default=Path(__file__).resolve().parent / "results" / "families"
     )
@@ -86,7 +91,11 @@ def main() -> None:
     for family in args.families:
         started = time.perf_counter()
         path = args.out / f"{family}.png"
-        cv2.imwrite(str(path), contact_sheet(family, args.seeds), [cv2.IMWRITE_PNG_COMPRESSION, 9])
+        cv2.imwrite(
+            str(path),
+            contact_sheet(family, args.seeds, args.right),
+            [cv2.IMWRITE_PNG_COMPRESSION, 9],
+        )
         print(f"{path} ({path.stat().st_size // 1024} KiB, {time.perf_counter() - started:.1f} s)")
 
 

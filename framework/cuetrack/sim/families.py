@@ -144,7 +144,7 @@ class Ranges:
     shirt_period: Interval = (0.04, 0.2)
     # Motion.
     distance: Interval = (1.4, 4.0)  # head distance from the cameras
-    walk_speed: Interval = (0.3, 1.2)
+    walk_speed: Interval = (0.3, 1.2)  # mean speed of a leg (the smooth peak is up to 1.5 x)
     waypoints: tuple[int, int] = (2, 4)
     body_turn: Interval = (-35.0, 35.0)
     head_turn: Interval = (-20.0, 20.0)
@@ -425,7 +425,7 @@ def _draw_room(rng: np.random.Generator, ranges: Ranges) -> RoomConfig:
         floor=FLOORS[int(rng.integers(len(FLOORS)))],
         walls=WALLS[int(rng.integers(len(WALLS)))],
         wall_colour=_colour(rng, (0.05, 0.35), (0.55, 0.9)),
-        floor_colour=_colour(rng, (0.05, 0.5), (0.25, 0.7)),
+        floor_colour=_colour(rng, (0.05, 0.3), (0.25, 0.7)),
     )
 
 
