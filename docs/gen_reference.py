@@ -90,6 +90,8 @@ FALLBACK = {
     ("RoomConfig", "back"): "The cameras stand this many metres in front of the back wall.",
     ("RoomConfig", "floor"): "Floor texture.",
     ("RoomConfig", "walls"): "Wall texture.",
+    ("RoomConfig", "wall_colour"): "`#rrggbb` colour of the walls (null: the default shades).",
+    ("RoomConfig", "floor_colour"): "`#rrggbb` colour of the floor (null: the default).",
     ("FaultConfig", "camera"): "Index of the faulty camera.",
     ("FaultConfig", "kind"): "`black`, `frozen` or `missing`.",
     ("FaultConfig", "t0"): "Start of the fault, seconds.",

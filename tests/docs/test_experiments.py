@@ -28,6 +28,12 @@ TINY = [
     "progress=false",
     "report.plots=false",
 ]
+#: Experiments too large to smoke-run whole (240 jobs), narrowed from the command line to one
+#: job on a development seed (the held-out seeds are run only by the evaluation command).
+NARROW = {
+    name: ["sequence=family:walk", "scene_seed=0", "tracker=particle_filter"]
+    for name in ("generalisation", "development")
+}
 
 
 @pytest.mark.parametrize("experiment", EXPERIMENTS)
@@ -58,6 +64,7 @@ def test_experiment_smoke_runs_on_a_tiny_scene(tmp_path, scene_cache, experiment
             "-m",
             f"experiment={experiment}",
             *TINY,
+            *NARROW.get(experiment, []),
             f"hydra.sweep.dir={sweep}",
         ],
         capture_output=True,

@@ -78,8 +78,9 @@ class PersonConfig:
         the default shape (0.95, 1.15, 1.0). Scene families vary it so that no cue can rely on
         one head shape.
     face_image : str or None
-        Face photograph on the front of the head: a name of :func:`cuetrack.sim.textures.
-        list_faces` (``face``, ``hopper``, ...); None: ``face`` (the astronaut portrait).
+        Face photograph on the front of the head, one of ``cuetrack.sim.textures.list_faces()``
+        (``face``, ``hopper``, ...), shown inside this person's hair; None: ``face`` (the
+        astronaut portrait) as it is, with its own hair.
     """
 
     keyframes: list[Keyframe] = field(default_factory=lambda: [Keyframe()])
