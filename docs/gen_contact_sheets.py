@@ -24,7 +24,7 @@ from cuetrack.sim.families import draw_scene, list_families, split_of
 from cuetrack.sim.source import SimulatedSource
 
 THUMB = (160, 120)  # width, height of one camera's thumbnail
-LABEL_HEIGHT = 26
+LABEL_HEIGHT = 38
 COLUMNS = 4
 SPLIT_NAMES = {"dev": "development split", "heldout": "held-out split"}
 
@@ -42,7 +42,7 @@ def thumbnail(image: np.ndarray) -> np.ndarray:
 
 
 def cell(family: str, seed: int, right: bool = False) -> np.ndarray:
-    """The first frame of one scene (left camera, or left and right) under a two-line label."""
+    """The first frame of one scene (left camera, or left and right) under a three-line label."""
     cfg = draw_scene(family, seed)
     images = SimulatedSource(cfg).images(0)
     blank = np.zeros((THUMB[1], THUMB[0], 3), np.uint8)
@@ -51,7 +51,8 @@ def cell(family: str, seed: int, right: bool = False) -> np.ndarray:
     body = np.hstack([tiles[0], gap, tiles[1]]) if right else tiles[0]
     label = np.full((LABEL_HEIGHT, body.shape[1], 3), 255, np.uint8)
     lines = (
-        f"{family} seed {seed}, {SPLIT_NAMES[split_of(seed)]}",
+        f"{family}, seed {seed}",
+        SPLIT_NAMES[split_of(seed)],
         f"{cfg.width}x{cfg.height}, {cfg.fps:g} fps, {cfg.scenario.duration:g} s",
     )
     for k, text in enumerate(lines):
