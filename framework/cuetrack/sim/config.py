@@ -27,6 +27,8 @@ from cuetrack.sim.schema import (
 
 #: Bumped whenever the renderer's output changes for the same config: it keys the cache.
 RENDERER_VERSION = "1"
+#: Version of the skin recolouring of chosen face photos (``face_image``); see :func:`config_hash`.
+FACE_RECOLOUR_VERSION = 2
 
 SHIRT_PATTERNS = ("plain", "stripes", "checks", "noise")
 OBJECT_TEXTURES = ("plain", "stripes", "checks", "noise", "wood", "face")
@@ -365,5 +367,11 @@ def config_hash(cfg: SimulateConfig) -> str:
         data.pop(key, None)
     _drop_extensions_at_default(data)
     data["n_frames"] = n_frames_of(cfg)
-    text = json.dumps({"renderer": RENDERER_VERSION, "config": data}, sort_keys=True)
+    payload: dict[str, Any] = {"renderer": RENDERER_VERSION, "config": data}
+    people = [cfg.scenario.person, *cfg.scenario.people]
+    if any(person.face_image is not None for person in people):
+        # Recoloured face photos render differently since version 2 (skin only, eyes and teeth
+        # kept): a scene with one must not be served from a cache folder of version 1.
+        payload["face_recolour"] = FACE_RECOLOUR_VERSION
+    text = json.dumps(payload, sort_keys=True)
     return hashlib.sha256(text.encode("utf-8")).hexdigest()

@@ -165,9 +165,12 @@ class Head:
     face_label: int
     hair_label: int
     show_face: bool = True
-    tint: np.ndarray | None = None  # (3,) BGR multipliers: the photo in another skin colour
+    tint: np.ndarray | None = None  # (3,) BGR multipliers of the whole photo (the scenarios')
     face_name: str | None = None
     blend: bool = False
+    # The photo's skin recoloured to this BGR colour (textures.recolour_face), eyes and teeth
+    # kept; None: the photo's own skin.
+    skin: tuple[float, float, float] | None = None
 
     def albedo(self, prim, local, metric, footprint):
         colour, _, _ = self.hair.albedo(prim, local, metric, footprint)
@@ -180,7 +183,7 @@ class Head:
         if np.any(front):
             h, w = mask.shape
             photo = textures.face_mip(
-                _texels_per_pixel(footprint[front], w, 2 * prim.scale[0]), self.face_name
+                _texels_per_pixel(footprint[front], w, 2 * prim.scale[0]), self.face_name, self.skin
             )
             # Local x is the image's right when the person faces the cameras, local y is up.
             col = (local[front, 0] + 1) * 0.5 * (w - 1)

@@ -16,7 +16,7 @@ from cuetrack.sim.config import parse_colour
 from cuetrack.sim.labels import Part, person_label
 from cuetrack.sim.primitives import Primitive, frame_axes, segment_capsule
 from cuetrack.sim.schema import PersonConfig
-from cuetrack.sim.textures import ValueNoise, face_skin
+from cuetrack.sim.textures import ValueNoise
 
 UP = np.array([0.0, -1.0, 0.0])  # scene frame: y points down
 
@@ -67,21 +67,25 @@ def make_look(person: PersonConfig, index: int, noise: ValueNoise, where: str) -
     else:
         shirt = mat.Plain(c1, noise, variation=0.1, scale=30)
     skin = mat.Plain(skin_c, noise, variation=0.05, scale=15)
-    # The face photo is recoloured towards this person's skin (identity for the default skin).
+    # A chosen face photo (the families') has its skin recoloured to this person's skin, eyes
+    # and teeth kept. The default photo of the shipped scenarios is multiplied by the colour
+    # ratio as it always was (identity for the default skin), so that they render unchanged.
+    tint, skin_target = None, None
     if person.face_image is None:
-        photo_skin = np.array(parse_colour(PHOTO_SKIN, "photo skin"))
+        tint = skin_c / np.array(parse_colour(PHOTO_SKIN, "photo skin"))
+        tint = None if np.allclose(tint, 1.0, atol=0.02) else tint
     else:
-        photo_skin = np.asarray(face_skin(person.face_image), dtype=np.float64)
-    tint = skin_c / photo_skin
+        skin_target = (float(skin_c[0]), float(skin_c[1]), float(skin_c[2]))
     look = PersonLook(
         head=mat.Head(
             mat.Hair(hair_c, noise),
             person_label(index, Part.FACE),
             person_label(index, Part.HAIR),
             show_face=person.face,
-            tint=None if np.allclose(tint, 1.0, atol=0.02) else tint,
+            tint=tint,
             face_name=person.face_image,
             blend=person.face_image is not None,
+            skin=skin_target,
         ),
         skin=skin,
         shirt=shirt,

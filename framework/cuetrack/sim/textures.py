@@ -212,18 +212,97 @@ def face_alpha(name: str | None = None) -> np.ndarray:
     return cv2.GaussianBlur(grown, (0, 0), max(1.0, h / 40.0)).astype(np.float32)
 
 
-@lru_cache(maxsize=32)
-def face_skin(name: str | None = None) -> np.ndarray:
-    """``(3,)`` BGR median colour of a face photo's cheeks and nose (for recolouring it)."""
-    photo, _ = face_texture(name)
-    h, w = photo.shape[:2]
-    patch = photo[int(0.55 * h) : int(0.75 * h), int(0.3 * w) : int(0.7 * w)]
-    return np.median(patch.reshape(-1, 3), axis=0)
+def _cheeks(image: np.ndarray) -> np.ndarray:
+    """``(K, C)`` pixels of the cheeks and nose of a face asset (every asset has one layout)."""
+    h, w = image.shape[:2]
+    return image[int(0.55 * h) : int(0.75 * h), int(0.3 * w) : int(0.7 * w)].reshape(
+        -1, image.shape[2]
+    )
+
+
+def _soft_boxes(h: int, w: int, boxes: tuple[tuple[float, float, float, float], ...]) -> np.ndarray:
+    """``(H, W) float32``: 1 inside any of ``boxes`` (rows y0-y1, columns x0-x1 as fractions of
+    the image), falling to 0 over 4 % of the image outside them."""
+    y = np.arange(h, dtype=np.float32)[:, None] / (h - 1)
+    x = np.arange(w, dtype=np.float32)[None, :] / (w - 1)
+    out = np.zeros((h, w), np.float32)
+    for y0, y1, x0, x1 in boxes:
+        fy = np.clip(np.minimum(y - y0, y1 - y) / 0.04 + 0.5, 0, 1)
+        fx = np.clip(np.minimum(x - x0, x1 - x) / 0.04 + 0.5, 0, 1)
+        out = np.maximum(out, fy * fx)
+    return out
+
+
+#: Where a face asset's eyes and mouth are (rows y0-y1, columns x0-x1 as fractions): every asset
+#: is cropped around its Haar face box alike (:mod:`cuetrack.sim.face_assets`), which puts the
+#: eyes at about 40 % and the mouth at about 70 % of the height.
+EYES_AND_MOUTH = ((0.30, 0.52, 0.12, 0.88), (0.62, 0.86, 0.22, 0.78))
 
 
 @lru_cache(maxsize=32)
-def _face_pyramid(name: str | None = None) -> tuple[np.ndarray, ...]:
+def face_skin_weight(name: str | None = None) -> np.ndarray:
+    """``(H, W) float32`` soft skin mask of a face photo, from the photo's own colours.
+
+    1 where a pixel's hue and saturation are those of the photo's cheeks (a hue-saturation
+    distance, so shading does not matter), falling off smoothly outside them: eye whites,
+    teeth, highlights (unsaturated) and the hair beside the face (outside the face oval) get
+    low weights. Pixels too dark to have a hue (pupils, nostrils) get 0.
+    """
     photo, _ = face_texture(name)
+    hsv = cv2.cvtColor(photo, cv2.COLOR_BGR2HSV)  # float32 input: hue in degrees, S and V 0-1
+    cheeks = _cheeks(hsv)
+    hue0, sat0 = float(np.median(cheeks[:, 0])), float(np.median(cheeks[:, 1]))
+    d_hue = (hsv[..., 0] - hue0 + 180.0) % 360.0 - 180.0
+    # Spreads from the cheeks' own spread (1.5 median absolute deviations), with floors so a
+    # very even photo does not make the mask a knife edge.
+    hue_spread = max(8.0, 1.5 * float(np.median(np.abs((cheeks[:, 0] - hue0 + 180) % 360 - 180))))
+    sat_spread = max(0.06, 1.5 * float(np.median(np.abs(cheeks[:, 1] - sat0))))
+    d2 = (d_hue / hue_spread) ** 2 + ((hsv[..., 1] - sat0) / sat_spread) ** 2
+    weight = np.exp(-0.25 * np.maximum(0.0, d2 - 1.0))
+    weight *= np.clip((hsv[..., 2] - 0.08) / 0.1, 0.0, 1.0)
+    weight *= face_alpha(name) > 0.5
+    return cv2.GaussianBlur(weight.astype(np.float32), (0, 0), 0.8)
+
+
+@lru_cache(maxsize=16)
+def recolour_face(name: str | None, skin: tuple[float, float, float]) -> np.ndarray:
+    """The face photo ``name`` with its skin in the colour ``skin`` (BGR in [0, 1]): (H, W, 3).
+
+    Only the skin changes colour. In CIE Lab, every pixel's lightness is moved so that the
+    skin's mean (over :func:`face_skin_weight`) becomes the target's, its deviation from that
+    mean scaled by ``k = (L_target + 16) / (L_skin + 16)``, and the skin pixels' chroma (a, b)
+    gets the target's mean, its deviations scaled by ``k`` too: what a change of albedo under
+    the same light does to Lab values, which are cube roots of linear light. Shading, wrinkles,
+    brows and pupils keep their place relative to the skin. Eye whites and
+    teeth (unsaturated pixels brighter than the skin, where the eyes and mouth are) keep their
+    own lightness when the skin darkens: multiplying the whole photo by the skin colour instead
+    dims them with it and the face loses its eye and mouth contrast.
+    """
+    photo, _ = face_texture(name)
+    weight = face_skin_weight(name)
+    lab = cv2.cvtColor(photo, cv2.COLOR_BGR2Lab)  # float32: L 0-100, a and b about -128..127
+    target = cv2.cvtColor(np.asarray(skin, np.float32).reshape(1, 1, 3), cv2.COLOR_BGR2Lab)[0, 0]
+    total = float(weight.sum())
+    mean = (lab * weight[..., None]).reshape(-1, 3).sum(axis=0) / total
+    std = np.sqrt((((lab - mean) ** 2) * weight[..., None]).reshape(-1, 3).sum(axis=0) / total)
+    light = lab[..., 0]
+    k = (float(target[0]) + 16.0) / (float(mean[0]) + 16.0)
+    moved = target[0] + (light - mean[0]) * k
+    brighter = np.clip((light - mean[0]) / max(float(std[0]), 1.0), 0.0, 1.0)
+    h, w = light.shape
+    keep = (1.0 - weight) * brighter * _soft_boxes(h, w, EYES_AND_MOUTH)
+    out = np.empty_like(lab)
+    out[..., 0] = np.clip(moved + keep * np.maximum(0.0, light - moved), 0.0, 100.0)
+    chroma = target[1:] + (lab[..., 1:] - mean[1:]) * k
+    out[..., 1:] = lab[..., 1:] + weight[..., None] * (chroma - lab[..., 1:])
+    return np.clip(cv2.cvtColor(out, cv2.COLOR_Lab2BGR), 0.0, 1.0).astype(np.float32)
+
+
+@lru_cache(maxsize=16)
+def _face_pyramid(
+    name: str | None = None, skin: tuple[float, float, float] | None = None
+) -> tuple[np.ndarray, ...]:
+    photo = face_texture(name)[0] if skin is None else recolour_face(name, skin)
     h, w = photo.shape[:2]
     levels = [photo]
     for k in range(1, MIP_LEVELS):
@@ -238,9 +317,16 @@ def _face_pyramid(name: str | None = None) -> tuple[np.ndarray, ...]:
     return tuple(levels)
 
 
-def face_mip(texels_per_pixel: float, name: str | None = None) -> np.ndarray:
-    """The face photo prefiltered for ``texels_per_pixel`` (>= 1 means minification), (H, W, 3)."""
-    pyramid = _face_pyramid(name)
+def face_mip(
+    texels_per_pixel: float,
+    name: str | None = None,
+    skin: tuple[float, float, float] | None = None,
+) -> np.ndarray:
+    """The face photo prefiltered for ``texels_per_pixel`` (>= 1 means minification), (H, W, 3).
+
+    ``skin``: the photo recoloured to this skin colour (:func:`recolour_face`); None: as it is.
+    """
+    pyramid = _face_pyramid(name, skin)
     if not texels_per_pixel > 1.0:
         return pyramid[0]
     level = int(round(np.log(texels_per_pixel) / np.log(MIP_STEP)))
