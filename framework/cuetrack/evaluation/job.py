@@ -72,6 +72,8 @@ def identity(cfg: Any, spec: SequenceSpec, overrides: list[str]) -> dict[str, An
         "scene_seed": spec.scene_seed if spec.is_simulated or family else None,
         "seed": int(cfg.seed),
         "overrides": " ".join(overrides),
+        # A scene family's scene (sequence=family:NAME): which family and split it belongs to.
+        **({"family": spec.family, "split": spec.split} if spec.family is not None else {}),
     }
     if family is not None:  # the contract with the simulator's families: label NAME@SEED
         out.update(

@@ -67,15 +67,25 @@ def make_look(person: PersonConfig, index: int, noise: ValueNoise, where: str) -
     else:
         shirt = mat.Plain(c1, noise, variation=0.1, scale=30)
     skin = mat.Plain(skin_c, noise, variation=0.05, scale=15)
-    # The face photo is recoloured towards this person's skin (identity for the default skin).
-    tint = skin_c / np.array(parse_colour(PHOTO_SKIN, "photo skin"))
+    # A chosen face photo (the families') has its skin recoloured to this person's skin, eyes
+    # and teeth kept. The default photo of the shipped scenarios is multiplied by the colour
+    # ratio as it always was (identity for the default skin), so that they render unchanged.
+    tint, skin_target = None, None
+    if person.face_image is None:
+        tint = skin_c / np.array(parse_colour(PHOTO_SKIN, "photo skin"))
+        tint = None if np.allclose(tint, 1.0, atol=0.02) else tint
+    else:
+        skin_target = (float(skin_c[0]), float(skin_c[1]), float(skin_c[2]))
     look = PersonLook(
         head=mat.Head(
             mat.Hair(hair_c, noise),
             person_label(index, Part.FACE),
             person_label(index, Part.HAIR),
             show_face=person.face,
-            tint=None if np.allclose(tint, 1.0, atol=0.02) else tint,
+            tint=tint,
+            face_name=person.face_image,
+            blend=person.face_image is not None,
+            skin=skin_target,
         ),
         skin=skin,
         shirt=shirt,
@@ -129,6 +139,7 @@ def build_person(
     right, facing = body_axes(yaw)
     down = -UP
     r = person.head_radius
+    shape = HEAD_SHAPE if person.head_shape is None else tuple(person.head_shape)
     phase, amplitude = gait
     swing = np.deg2rad(person.arm_swing) * amplitude * np.sin(phase)
     prims: list[Primitive] = []
@@ -141,7 +152,7 @@ def build_person(
             "ellipsoid",
             head,
             frame_axes(h_right, h_up),
-            r * np.array(HEAD_SHAPE),
+            r * np.array(shape),
             look.head,
             look.label(Part.HAIR),
         )
