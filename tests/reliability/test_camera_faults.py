@@ -209,7 +209,7 @@ class StartAt:
 
 
 def blinded_tracker(value: float, rng: np.random.Generator) -> ParticleFilterTracker:
-    from cuetrack.filtering.motion import ConstantVelocityMotion
+    from cuetrack.filtering.motion import ConstantVelocityMotion, ConstantVelocityParams
     from cuetrack.filtering.resampling import RESAMPLERS
     from cuetrack.filtering.settings import ParticleFilterSettings
 
@@ -217,7 +217,7 @@ def blinded_tracker(value: float, rng: np.random.Generator) -> ParticleFilterTra
     camera = Camera(K, np.zeros(5), 320, 240)
     rig = Rig.stereo(camera, camera, np.eye(3), np.array([-0.2, 0.0, 0.0]))
     return ParticleFilterTracker(
-        rig, ConstantVelocityMotion(0.05, 0.3, 0.0, 0.05, 0.2), [Blinding({3, 4}, value)],
+        rig, ConstantVelocityMotion(ConstantVelocityParams(0.05, 0.3, 0.0, 0.05, 0.2, jump_fraction=0.0)), [Blinding({3, 4}, value)],
         StartAt(np.array([0.0, 0.0, 1.5])), RESAMPLERS["systematic"], rng,
         settings=ParticleFilterSettings(n_particles=100),
     )  # fmt: skip

@@ -24,6 +24,39 @@ from cuetrack.state import POSITION, RADIUS, STATE_DIM, VELOCITY
 NOISE_PER = ("second", "frame")
 
 
+@dataclass
+class ConstantVelocityParams:
+    """Parameters of the ``constant_velocity`` motion model.
+
+    The paper's "0.96 m, 1.44 m/s, 0.48 m" cannot be per-frame metres (metre-scale noise per
+    frame cannot track a head); these are starting points, to be tuned by measurement.
+
+    Attributes
+    ----------
+    position_std : float
+        m/sqrt(s): 5 cm over one second of pure diffusion, about 2 cm per frame at 6 fps.
+    velocity_std : float
+        m/s/sqrt(s): lets a head go from rest to walking pace within a second or two.
+    radius_std : float
+        m/sqrt(s).
+    min_radius, max_radius : float
+        Head radius limits in metres.
+    noise_per : str
+        ``"second"`` (std per sqrt(second), frame-rate independent) or ``"frame"`` (the paper's
+        literal per-step noise).
+    """
+
+    position_std: float = 0.1
+    velocity_std: float = 1.0
+    radius_std: float = 0.01
+    min_radius: float = 0.05
+    max_radius: float = 0.2
+    noise_per: str = "second"
+    jump_fraction: float = 0.1
+    """Share of particles whose noise is ``jump_scale`` times wider in a step (heavy tail)."""
+    jump_scale: float = 3.0
+
+
 class ConstantVelocityMotion:
     """Eq. 8 with noise that scales with the frame interval.
 
@@ -48,28 +81,21 @@ class ConstantVelocityMotion:
 
     Parameters
     ----------
-    position_std : float
-        Position noise, m/sqrt(s) (or m per frame with ``noise_per="frame"``).
-    velocity_std : float
-        Velocity noise, m/s/sqrt(s) (or m/s per frame).
-    radius_std : float
-        Head-radius noise, m/sqrt(s) (or m per frame).
-    min_radius, max_radius : float
-        Limits of the head radius in metres.
-    noise_per : {"second", "frame"}
+    params : ConstantVelocityParams, optional
+        The noise (``position_std`` m/sqrt(s), ``velocity_std`` m/s/sqrt(s), ``radius_std``
+        m/sqrt(s), or per frame with ``noise_per="frame"``), the radius limits in metres and the
+        heavy tail (``jump_fraction``, ``jump_scale``); None: the defaults.
     """
 
-    def __init__(
-        self,
-        position_std: float,
-        velocity_std: float,
-        radius_std: float,
-        min_radius: float,
-        max_radius: float,
-        noise_per: str = "second",
-        jump_fraction: float = 0.0,
-        jump_scale: float = 3.0,
-    ) -> None:
+    def __init__(self, params: ConstantVelocityParams | None = None) -> None:
+        params = params if params is not None else ConstantVelocityParams()
+        position_std, velocity_std, radius_std = (
+            params.position_std,
+            params.velocity_std,
+            params.radius_std,
+        )
+        min_radius, max_radius, noise_per = params.min_radius, params.max_radius, params.noise_per
+        jump_fraction, jump_scale = params.jump_fraction, params.jump_scale
         stds = {
             "position_std": position_std,
             "velocity_std": velocity_std,
@@ -166,39 +192,6 @@ def _reflect(r: np.ndarray, low: float, high: float) -> np.ndarray:
     return low + y
 
 
-@dataclass
-class ConstantVelocityParams:
-    """Parameters of the ``constant_velocity`` motion model.
-
-    The paper's "0.96 m, 1.44 m/s, 0.48 m" cannot be per-frame metres (metre-scale noise per
-    frame cannot track a head); these are starting points, to be tuned by measurement.
-
-    Attributes
-    ----------
-    position_std : float
-        m/sqrt(s): 5 cm over one second of pure diffusion, about 2 cm per frame at 6 fps.
-    velocity_std : float
-        m/s/sqrt(s): lets a head go from rest to walking pace within a second or two.
-    radius_std : float
-        m/sqrt(s).
-    min_radius, max_radius : float
-        Head radius limits in metres.
-    noise_per : str
-        ``"second"`` (std per sqrt(second), frame-rate independent) or ``"frame"`` (the paper's
-        literal per-step noise).
-    """
-
-    position_std: float = 0.1
-    velocity_std: float = 1.0
-    radius_std: float = 0.01
-    min_radius: float = 0.05
-    max_radius: float = 0.2
-    noise_per: str = "second"
-    jump_fraction: float = 0.1
-    """Share of particles whose noise is ``jump_scale`` times wider in a step (heavy tail)."""
-    jump_scale: float = 3.0
-
-
 def build_constant_velocity(params: ConstantVelocityParams, context: Any) -> ConstantVelocityMotion:
     """Factory for the registry: ``ConstantVelocityParams`` -> :class:`ConstantVelocityMotion`.
 
@@ -206,15 +199,6 @@ def build_constant_velocity(params: ConstantVelocityParams, context: Any) -> Con
     """
     where = getattr(context, "path", "") or "motion"
     try:
-        return ConstantVelocityMotion(
-            position_std=params.position_std,
-            velocity_std=params.velocity_std,
-            radius_std=params.radius_std,
-            min_radius=params.min_radius,
-            max_radius=params.max_radius,
-            noise_per=params.noise_per,
-            jump_fraction=params.jump_fraction,
-            jump_scale=params.jump_scale,
-        )
+        return ConstantVelocityMotion(params)
     except ValueError as exc:
         raise ConfigError(f"config '{where}': {exc}") from None

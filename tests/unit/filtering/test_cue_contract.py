@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from cuetrack.filtering.cue_contract import CueContractError, check_log_likelihood
-from cuetrack.filtering.motion import ConstantVelocityMotion
+from cuetrack.filtering.motion import ConstantVelocityMotion, ConstantVelocityParams
 from cuetrack.filtering.particle_filter import ParticleFilterTracker
 from cuetrack.filtering.resampling import RESAMPLERS
 from cuetrack.filtering.settings import ParticleFilterSettings
@@ -50,7 +50,9 @@ class StartAt:
 def _tracker(cue) -> ParticleFilterTracker:
     return ParticleFilterTracker(
         _rig(),
-        ConstantVelocityMotion(0.05, 0.3, 0.0, 0.05, 0.2),
+        ConstantVelocityMotion(
+            ConstantVelocityParams(0.05, 0.3, 0.0, 0.05, 0.2, jump_fraction=0.0)
+        ),
         [cue],
         StartAt(),
         RESAMPLERS["systematic"],

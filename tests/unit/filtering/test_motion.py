@@ -23,12 +23,19 @@ def _states(rng: np.random.Generator, n: int, radius: float = 0.1) -> np.ndarray
 
 
 def test_is_a_motion_model():
-    assert isinstance(ConstantVelocityMotion(0.1, 0.1, 0.01, 0.05, 0.2), MotionModel)
+    assert isinstance(
+        ConstantVelocityMotion(
+            ConstantVelocityParams(0.1, 0.1, 0.01, 0.05, 0.2, jump_fraction=0.0)
+        ),
+        MotionModel,
+    )
 
 
 @pytest.mark.parametrize("noise_per", ["second", "frame"])
 def test_zero_noise_is_exact_kinematics(rng, noise_per):
-    motion = ConstantVelocityMotion(0.0, 0.0, 0.0, 0.05, 0.2, noise_per=noise_per)
+    motion = ConstantVelocityMotion(
+        ConstantVelocityParams(0.0, 0.0, 0.0, 0.05, 0.2, noise_per=noise_per, jump_fraction=0.0)
+    )
     states = _states(rng, 10)
     out = motion.propagate(states, 0.25, rng)
     np.testing.assert_allclose(out[:, POSITION], states[:, POSITION] + 0.25 * states[:, VELOCITY])
@@ -37,13 +44,17 @@ def test_zero_noise_is_exact_kinematics(rng, noise_per):
 
 
 def test_zero_dt_with_per_second_noise_changes_nothing(rng):
-    motion = ConstantVelocityMotion(0.1, 0.5, 0.01, 0.05, 0.2)
+    motion = ConstantVelocityMotion(
+        ConstantVelocityParams(0.1, 0.5, 0.01, 0.05, 0.2, jump_fraction=0.0)
+    )
     states = _states(rng, 10)
     np.testing.assert_array_equal(motion.propagate(states, 0.0, rng), states)
 
 
 def test_input_is_not_modified_and_output_is_new(rng):
-    motion = ConstantVelocityMotion(0.1, 0.5, 0.01, 0.05, 0.2)
+    motion = ConstantVelocityMotion(
+        ConstantVelocityParams(0.1, 0.5, 0.01, 0.05, 0.2, jump_fraction=0.0)
+    )
     states = _states(rng, 100)
     before = states.copy()
     out = motion.propagate(states, 0.1, rng)
@@ -57,7 +68,9 @@ def test_increment_covariance_matches_the_model(noise_per, dt):
     rng = np.random.default_rng(5)
     sp, sv, sr = 0.05, 0.5, 0.01
     # Radius far from its limits so reflection never acts.
-    motion = ConstantVelocityMotion(sp, sv, sr, 0.0, 10.0, noise_per=noise_per)
+    motion = ConstantVelocityMotion(
+        ConstantVelocityParams(sp, sv, sr, 0.0, 10.0, noise_per=noise_per, jump_fraction=0.0)
+    )
     n = 200_000
     states = _states(rng, n, radius=5.0)
     out = motion.propagate(states, dt, rng)
@@ -76,7 +89,9 @@ def test_increment_covariance_matches_the_model(noise_per, dt):
 
 def test_per_second_noise_is_frame_rate_independent():
     """Five steps at 30 fps spread the particles as much as one step at 6 fps."""
-    motion = ConstantVelocityMotion(0.05, 0.0, 0.0, 0.05, 0.2)
+    motion = ConstantVelocityMotion(
+        ConstantVelocityParams(0.05, 0.0, 0.0, 0.05, 0.2, jump_fraction=0.0)
+    )
     n = 100_000
     start = make_states(np.zeros((n, 3)), None, 0.1)
     slow = motion.propagate(start, 1 / 6, np.random.default_rng(1))
@@ -91,8 +106,12 @@ def test_per_second_noise_is_frame_rate_independent():
 
 
 def test_noise_std_scaling():
-    per_second = ConstantVelocityMotion(0.05, 0.5, 0.01, 0.05, 0.2)
-    per_frame = ConstantVelocityMotion(0.05, 0.5, 0.01, 0.05, 0.2, noise_per="frame")
+    per_second = ConstantVelocityMotion(
+        ConstantVelocityParams(0.05, 0.5, 0.01, 0.05, 0.2, jump_fraction=0.0)
+    )
+    per_frame = ConstantVelocityMotion(
+        ConstantVelocityParams(0.05, 0.5, 0.01, 0.05, 0.2, noise_per="frame", jump_fraction=0.0)
+    )
     np.testing.assert_allclose(
         per_second.noise_std(0.25), np.array([0.05] * 3 + [0.5] * 3 + [0.01]) * 0.5
     )
@@ -100,7 +119,9 @@ def test_noise_std_scaling():
 
 
 def test_radius_stays_within_limits_and_is_reflected(rng):
-    motion = ConstantVelocityMotion(0.0, 0.0, 0.5, 0.05, 0.2, noise_per="frame")
+    motion = ConstantVelocityMotion(
+        ConstantVelocityParams(0.0, 0.0, 0.5, 0.05, 0.2, noise_per="frame", jump_fraction=0.0)
+    )
     out = motion.propagate(_states(rng, 10_000, radius=0.06), 1.0, rng)
     r = out[:, RADIUS]
     assert np.all((r >= 0.05) & (r <= 0.2))
@@ -116,14 +137,18 @@ def test_radius_stays_within_limits_and_is_reflected(rng):
 
 def motion_reflect(r: np.ndarray) -> np.ndarray:
     """Radii after a zero-noise step from ``r`` (limits 0.05 and 0.2): the reflection alone."""
-    motion = ConstantVelocityMotion(0.0, 0.0, 0.0, 0.05, 0.2)
+    motion = ConstantVelocityMotion(
+        ConstantVelocityParams(0.0, 0.0, 0.0, 0.05, 0.2, jump_fraction=0.0)
+    )
     return motion.propagate(
         make_states(np.zeros((r.size, 3)), None, r), 0.1, np.random.default_rng(0)
     )[:, RADIUS]
 
 
 def test_same_seed_same_result(rng):
-    motion = ConstantVelocityMotion(0.05, 0.5, 0.01, 0.05, 0.2)
+    motion = ConstantVelocityMotion(
+        ConstantVelocityParams(0.05, 0.5, 0.01, 0.05, 0.2, jump_fraction=0.0)
+    )
     states = _states(rng, 50)
     a = motion.propagate(states, 0.1, np.random.default_rng(9))
     b = motion.propagate(states, 0.1, np.random.default_rng(9))
@@ -148,11 +173,13 @@ def test_bad_parameters_are_rejected(kwargs):
         "max_radius": 0.2,
     } | kwargs
     with pytest.raises(ValueError):
-        ConstantVelocityMotion(**args)
+        ConstantVelocityMotion(ConstantVelocityParams(**args, jump_fraction=0.0))
 
 
 def test_bad_states_and_dt_are_rejected(rng):
-    motion = ConstantVelocityMotion(0.05, 0.5, 0.01, 0.05, 0.2)
+    motion = ConstantVelocityMotion(
+        ConstantVelocityParams(0.05, 0.5, 0.01, 0.05, 0.2, jump_fraction=0.0)
+    )
     with pytest.raises(ValueError):
         motion.propagate(np.zeros((4, 6)), 0.1, rng)
     with pytest.raises(ValueError):

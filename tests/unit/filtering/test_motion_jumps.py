@@ -5,13 +5,15 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from cuetrack.filtering.motion import ConstantVelocityMotion
+from cuetrack.filtering.motion import ConstantVelocityMotion, ConstantVelocityParams
 from cuetrack.state import make_states
 
 
 def test_a_fraction_of_particles_moves_jump_scale_times_wider(rng):
     n = 200_000
-    motion = ConstantVelocityMotion(0.1, 0.0, 0.0, 0.05, 0.2, jump_fraction=0.1, jump_scale=3.0)
+    motion = ConstantVelocityMotion(
+        ConstantVelocityParams(0.1, 0.0, 0.0, 0.05, 0.2, jump_fraction=0.1, jump_scale=3.0)
+    )
     states = make_states(np.zeros((n, 3)), None, 0.1)
     step = motion.propagate(states, 1.0, rng)[:, 0]
     # a mixture 0.9 N(0, 0.1^2) + 0.1 N(0, 0.3^2): its variance, and its tail beyond 4 sigma_bulk
@@ -22,10 +24,14 @@ def test_a_fraction_of_particles_moves_jump_scale_times_wider(rng):
 
 
 def test_no_jumps_is_plain_gaussian_and_bad_values_are_refused(rng):
-    motion = ConstantVelocityMotion(0.1, 0.0, 0.0, 0.05, 0.2, jump_fraction=0.0)
+    motion = ConstantVelocityMotion(
+        ConstantVelocityParams(0.1, 0.0, 0.0, 0.05, 0.2, jump_fraction=0.0)
+    )
     step = motion.propagate(make_states(np.zeros((100_000, 3)), None, 0.1), 1.0, rng)[:, 0]
     assert np.mean(np.abs(step) > 0.4) < 3e-4
     with pytest.raises(ValueError, match="jump_fraction"):
-        ConstantVelocityMotion(0.1, 0.0, 0.0, 0.05, 0.2, jump_fraction=1.5)
+        ConstantVelocityMotion(ConstantVelocityParams(0.1, 0.0, 0.0, 0.05, 0.2, jump_fraction=1.5))
     with pytest.raises(ValueError, match="jump_scale"):
-        ConstantVelocityMotion(0.1, 0.0, 0.0, 0.05, 0.2, jump_scale=0.5)
+        ConstantVelocityMotion(
+            ConstantVelocityParams(0.1, 0.0, 0.0, 0.05, 0.2, jump_scale=0.5, jump_fraction=0.0)
+        )

@@ -12,7 +12,7 @@ import re
 import numpy as np
 import pytest
 
-from cuetrack.filtering.motion import ConstantVelocityMotion
+from cuetrack.filtering.motion import ConstantVelocityMotion, ConstantVelocityParams
 from cuetrack.filtering.particle_filter import ParticleFilterTracker
 from cuetrack.filtering.resampling import RESAMPLERS
 from cuetrack.filtering.settings import (
@@ -103,7 +103,9 @@ def _tracker(rig, start, seed, resampler="systematic", n=400, cue=None, initiali
     """``groups``: settings groups of :class:`ParticleFilterSettings` (``loss=LossSettings(...)``)."""
     return ParticleFilterTracker(
         rig=rig,
-        motion=ConstantVelocityMotion(0.05, 0.3, 0.0, 0.05, 0.2),
+        motion=ConstantVelocityMotion(
+            ConstantVelocityParams(0.05, 0.3, 0.0, 0.05, 0.2, jump_fraction=0.0)
+        ),
         cues=[cue if cue is not None else PixelCue({})],
         initialiser=initialiser if initialiser is not None else StartAt(start),
         resampler=RESAMPLERS[resampler],
@@ -361,7 +363,9 @@ def _refined_run(cues, refine_cues, layers, seed, rng_seed=5):
     t, truth = _trajectory(60, 15.0)
     tracker = ParticleFilterTracker(
         rig=rig,
-        motion=ConstantVelocityMotion(0.05, 0.3, 0.0, 0.05, 0.2),
+        motion=ConstantVelocityMotion(
+            ConstantVelocityParams(0.05, 0.3, 0.0, 0.05, 0.2, jump_fraction=0.0)
+        ),
         cues=cues,
         refine_cues=refine_cues,
         initialiser=StartAt(truth[0]),
@@ -432,7 +436,9 @@ def test_bad_settings_are_config_errors_naming_the_key(key, settings):
     with pytest.raises(ConfigError, match="^" + re.escape(f"tracker.{key} must")):
         ParticleFilterTracker(
             rig=_rig(),
-            motion=ConstantVelocityMotion(0.05, 0.3, 0.0, 0.05, 0.2),
+            motion=ConstantVelocityMotion(
+                ConstantVelocityParams(0.05, 0.3, 0.0, 0.05, 0.2, jump_fraction=0.0)
+            ),
             cues=[PixelCue({})],
             initialiser=StartAt(np.zeros(3)),
             resampler=RESAMPLERS["systematic"],
