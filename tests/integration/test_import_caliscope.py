@@ -77,6 +77,9 @@ def test_calibration_is_consistent_with_the_toml(imported, session):
         np.testing.assert_array_equal(via_plugin.cameras[1].K, rig.cameras[1].K)
 
 
+# every=10 of a 6 fps recording is 0.6 fps, a real rate below 1 fps: the reader warns about it.
+@pytest.mark.filterwarnings("ignore:.*outside 1-500 frames per second")
+@pytest.mark.filterwarnings("ignore:.*0.6 fps, below 1 fps")
 def test_sparse_pair_is_a_valid_sequence(imported):
     _, result = imported
     assert result.n_frames == 12 and result.sync_indices.tolist() == list(range(26, 137, 10))

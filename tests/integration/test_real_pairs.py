@@ -115,8 +115,9 @@ def test_a_frontal_face_detector_sees_camera_2_upright(session):
     """Camera 2 (rotation_count +1): faces in 37 of 48 frames upright, 5 raw (measured, skin
     regions + Viola-Jones); every fourth frame here."""
     from cuetrack.evaluation.real_pairs import camera_frames
+    from cuetrack_plugins.skin.default_model import default_skin_model
 
-    search = FaceSearch(FaceSearchConfig())
+    search = FaceSearch(FaceSearchConfig(), skin_model=default_skin_model())
     turns = read_camera_array(session)[2].rotation_count
     upright = raw = 0
     for k, (_, image) in enumerate(camera_frames(session, 2, upright=False)):

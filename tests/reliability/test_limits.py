@@ -8,9 +8,9 @@ decode would take (``ru_maxrss`` of the child process: a measured fact of this r
 
 from __future__ import annotations
 
-import os
 import struct
 import subprocess
+import sys
 import zipfile
 import zlib
 from pathlib import Path
@@ -46,21 +46,27 @@ def bomb(tmp_path_factory) -> Path:
     return png_bomb(tmp_path_factory.mktemp("bomb") / "bomb.png")
 
 
+#: A small parent for the measured command: a child forked from the test process itself would
+#: count the test process's own memory (the fork copies it before exec) in its ``ru_maxrss``.
+LAUNCHER = """
+import os, subprocess, sys
+child = subprocess.Popen(sys.argv[1:], stdout=subprocess.DEVNULL)
+_, status, usage = os.wait4(child.pid, 0)
+print(usage.ru_maxrss * 1024)
+sys.exit(os.waitstatus_to_exitcode(status))
+"""
+
+
 def run_measured(args: list[str], cwd: Path) -> tuple[int, str, int]:
     """Exit status, stderr and peak resident memory (bytes) of one command."""
-    proc = subprocess.Popen(
-        args,
-        stderr=subprocess.PIPE,
-        stdout=subprocess.DEVNULL,
+    proc = subprocess.run(
+        [sys.executable, "-c", LAUNCHER, *args],
+        capture_output=True,
+        text=True,
         env=environment(cwd / "runs"),
         cwd=cwd,
     )
-    assert proc.stderr is not None
-    with proc.stderr:
-        stderr = proc.stderr.read().decode()
-    _, status, usage = os.wait4(proc.pid, 0)
-    proc.returncode = os.waitstatus_to_exitcode(status)
-    return proc.returncode, stderr, usage.ru_maxrss * 1024
+    return proc.returncode, proc.stderr, int(proc.stdout.strip().splitlines()[-1])
 
 
 def one_line(stderr: str) -> str:

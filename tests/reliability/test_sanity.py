@@ -112,7 +112,7 @@ def test_a_board_square_in_millimetres_is_named(cli, tmp_path):
         "board.square=25",
         f"output={tmp_path / 'calibration.yml'}",
     )
-    run.one_line_error("board.square=25", "is it in millimetres?", "board.square=0.025")
+    run.one_line_error("board.square = 25 m", "is it in millimetres?", "board.square=0.025")
     assert not (tmp_path / "calibration.yml").exists()
 
 

@@ -38,8 +38,8 @@ def check_square_size(square: object, key: str = "board.square") -> float:
         raise ConfigError(f"{key} must be a positive size in metres, got {square!r}")
     if value > MAX_SQUARE_M:
         raise ConfigError(
-            f"{key} = {value:g} m is over {MAX_SQUARE_M:g} m for one square; it is in metres "
-            f"(25 mm is 0.025): millimetres?"
+            f"{key} = {value:g} m is over {MAX_SQUARE_M:g} m for one square: is it in millimetres? "
+            f"give metres ({key}={value / 1000:g} for {value:g} mm)"
         )
     return value
 

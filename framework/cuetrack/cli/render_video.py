@@ -74,7 +74,8 @@ def run(argv: Sequence[str]) -> str:
     from cuetrack.viz.overlay import TrackTable, render_overlay_video
 
     sequence, tracks, options = parse_args(argv)
-    out = Path(options["out"]).absolute()
+    given = Path(options["out"])  # shown as the user wrote it
+    out = given.absolute()
     overwrite = _bool(options.get("overwrite", "false"), "overwrite")
     refuse_input_overlap(out, [sequence, tracks], "out=")
     if out.is_dir():
@@ -93,7 +94,7 @@ def run(argv: Sequence[str]) -> str:
         render_overlay_video(
             source, track, out, max_frames=max_frames, progress=progress, overwrite=overwrite
         )
-        lines = [f"video: {out}"]
+        lines = [f"video: {given}"]
         if still is not None:
             capture = cv2.VideoCapture(str(out))
             try:
@@ -105,7 +106,7 @@ def run(argv: Sequence[str]) -> str:
                 raise ConfigError(f"still={still}: the video has no frame {still}")
             png = out.with_name(f"{out.stem}.frame{still}.png")
             atomic_write_bytes(png, cv2.imencode(".png", image)[1].tobytes())
-            lines.append(f"still: {png}")
+            lines.append(f"still: {given.with_name(png.name)}")
     return "\n".join(lines)
 
 

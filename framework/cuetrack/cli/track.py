@@ -152,6 +152,7 @@ def open_viewer(cfg: Any, rig: Any) -> Any:
         return None
     if kind != "rerun":
         raise ConfigError(f"viewer.kind: unknown viewer '{kind}' (none, rerun)")
+    from cuetrack.viz.rerun_config import RerunViewerConfig
     from cuetrack.viz.rerun_viewer import RerunViewer
 
     save = None
@@ -166,15 +167,13 @@ def open_viewer(cfg: Any, rig: Any) -> Any:
         if not save.parent.is_dir():
             raise ConfigError(f"viewer.save '{save}': folder {save.parent} does not exist")
     spawn = params.spawn if params.spawn is not None else save is None
-    return RerunViewer(
-        rig,
-        save=save,
-        spawn=bool(spawn),
+    config = RerunViewerConfig(
         images=bool(params.images),
         jpeg_quality=int(params.jpeg_quality),
         max_particles=int(params.max_particles),
         trail_frames=int(params.trail_frames),
     )
+    return RerunViewer(rig, config, save=save, spawn=bool(spawn))
 
 
 def warm_up(tracker: Any, source: Any) -> None:

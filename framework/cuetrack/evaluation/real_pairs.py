@@ -94,11 +94,14 @@ def detect_faces(
     session: Path, cams: Sequence[int], config: FaceSearchConfig, progress: bool = True
 ) -> dict[int, dict[int, np.ndarray]]:
     """Skin-gated Viola-Jones boxes of every upright frame: ``{cam: {sync_index: (K, 4) int32}}``."""
+    from cuetrack.config.build import BuildContext
     from cuetrack.io.caliscope import find_video_folder, read_caliscope_timestamps
     from cuetrack.progress import progress_bar
     from cuetrack.vision.face_search import FaceSearch
 
-    search = FaceSearch(config)
+    # The skin plugin's cue hands over its (default) skin model; the core ships none.
+    skin = BuildContext(registry=_load_plugins().registry).build("cue", "skin")
+    search = FaceSearch(config, skin_model=skin.model)
     stamps = read_caliscope_timestamps(find_video_folder(session) / "timestamps.csv")
     total = sum(len(stamps[c].sync_index) for c in cams if c in stamps)
     out: dict[int, dict[int, np.ndarray]] = {}
@@ -194,14 +197,24 @@ def cross_view_check(
     }
 
 
+def _load_plugins() -> Any:
+    """The plugin host, with the plugins' schemas and the ``track`` schema in the ConfigStore."""
+    from cuetrack.config.schemas import store_track_schemas
+    from cuetrack.config.store import store_schemas
+    from cuetrack.plugin_host.host import default_host
+
+    host = default_host()
+    store_schemas(host.registry)
+    store_track_schemas()
+    return host
+
+
 def compose_tracker_config(tracker: str, overrides: Sequence[str] = ()) -> Any:
     """The ``tracker`` node of the ``track`` config with ``tracker=NAME`` and ``overrides``."""
     from hydra import compose, initialize_config_module
     from hydra.core.global_hydra import GlobalHydra
 
-    from cuetrack.cli.common import prepare_plugins
-
-    prepare_plugins()
+    _load_plugins()
     if GlobalHydra.instance().is_initialized():
         GlobalHydra.instance().clear()
     with initialize_config_module(config_module="cuetrack.conf", version_base="1.3"):
@@ -214,13 +227,12 @@ def track_sequence(
 ) -> tuple[np.ndarray, float]:
     """Run ``tracker`` (composed config) over the sequence folder: ``(F, 3)`` positions, frames/s
     of the tracking steps (image decoding excluded)."""
-    from cuetrack.cli.common import prepare_plugins
     from cuetrack.config.build import BuildContext, build_tracker
     from cuetrack.io.sequence import SequenceFolder
 
     node = compose_tracker_config(tracker, overrides)
     source = SequenceFolder(folder)
-    host = prepare_plugins()
+    host = _load_plugins()
     built = build_tracker(node, BuildContext(registry=host.registry, rig=source.rig, seed=0))
     positions = np.full((len(source), 3), np.nan)
     busy = 0.0

@@ -226,7 +226,7 @@ def check_trackers(jobs: Any, specs: dict[Any, Any]) -> None:
     CuetrackError
         The tracker refuses a value: its one line and the job's overrides.
     """
-    from cuetrack.cli.track import build_tracker_for
+    from cuetrack.config.compose import build_tracker_for
     from cuetrack.evaluation.sources import open_sequence
 
     rigs: dict[Any, Any] = {}

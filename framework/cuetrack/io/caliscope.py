@@ -428,15 +428,17 @@ def import_caliscope(
                 f"no rows for camera {cam}; cameras: {', '.join(map(str, stamps))}",
                 path=stamps_path,
             )
-    common = np.intersect1d(stamps[cams[0]].sync_index, stamps[cams[1]].sync_index)
-    common = common[::every][:max_frames]
+    every_frame = np.intersect1d(stamps[cams[0]].sync_index, stamps[cams[1]].sync_index)
+    common = every_frame[::every][:max_frames]
     if common.size == 0:
         raise DataError(f"cameras {cams[0]} and {cams[1]} share no sync_index", path=stamps_path)
     # Video frame of each kept sync index, per camera (frame i = i-th sync index of the camera).
     positions = [np.searchsorted(stamps[c].sync_index, common) for c in cams]
     first_times = stamps[cams[0]].frame_time[positions[0]]
     times = first_times - first_times[0]
-    check_timestamps(times, f"{stamps_path} (frame_time of camera {cams[0]})")
+    # The recording's own frame rate is checked, not the rate after `every` thins it out.
+    recorded = stamps[cams[0]].frame_time[np.searchsorted(stamps[cams[0]].sync_index, every_frame)]
+    check_timestamps(recorded - recorded[0], f"{stamps_path} (frame_time of camera {cams[0]})")
     videos = [video_file(video_folder, c) for c in cams]
     for video, pos, cam in zip(videos, positions, cams):
         _check_video(video, table[cam].camera, int(pos[-1]) + 1, len(stamps[cam].sync_index))

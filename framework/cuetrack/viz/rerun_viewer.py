@@ -30,6 +30,7 @@ import numpy as np
 from cuetrack.errors import ConfigError
 from cuetrack.geometry.rig import Rig
 from cuetrack.interfaces import Estimate, Frame
+from cuetrack.viz.rerun_config import RerunViewerConfig
 
 STATE_CODES = {"detecting": 0, "tracking": 1, "lost": 2}
 INSTALL_HINT = "pip install -e '.[viewer]' (or pip install rerun-sdk)"
@@ -75,15 +76,15 @@ class RerunViewer:
     def __init__(
         self,
         rig: Rig,
+        config: RerunViewerConfig | None = None,
         *,
         save: str | os.PathLike[str] | None = None,
         spawn: bool = False,
-        images: bool = True,
-        jpeg_quality: int = 80,
-        max_particles: int = 300,
-        trail_frames: int = 300,
         name: str = "cuetrack",
     ) -> None:
+        config = config if config is not None else RerunViewerConfig()
+        images, jpeg_quality = config.images, config.jpeg_quality
+        max_particles, trail_frames = config.max_particles, config.trail_frames
         if save is None and not spawn:
             raise ConfigError("viewer: give viewer.save=FILE.rrd or viewer.spawn=true")
         if not (isinstance(jpeg_quality, int) and 1 <= jpeg_quality <= 100):

@@ -15,6 +15,7 @@ from cuetrack.geometry.rig import Rig
 from cuetrack.interfaces import Estimate, Frame
 from cuetrack.vision.face_search import FaceSearchConfig
 from cuetrack.vision.guided_face_search import GuidedFaceSearch
+from cuetrack_plugins.skin.default_model import default_skin_model
 from cuetrack_plugins.triangulation_raw.params import TriangulationRawParams
 
 
@@ -43,6 +44,8 @@ class TriangulationRawTracker:
         self.rig = rig
         self.params = params
         self.config = FaceSearchConfig.from_params(params)
+        if skin_model is None:  # the skin plugin's shipped model
+            skin_model = default_skin_model()
         self.search = GuidedFaceSearch(
             self.config, skin_model=skin_model, whole_image_fallback=params.whole_image_fallback
         )

@@ -30,9 +30,7 @@ MIRROR = 4
 
 # Owned by branches restructuring them now; strict: when one is fixed, remove it from here.
 PENDING = {
-    "ParticleFilterTracker": "filtering/particle_filter.py: core-filter's nested settings",
     "CameraSource": "io/live.py: user-edge's live-run work (CameraSource(CameraSourceConfig))",
-    "conf/tracker/particle_filter.yaml": "core-filter owns the tracker's YAML",
 }
 
 
