@@ -71,7 +71,8 @@ class JobFrames:
         return position_errors(self.xyz, self.truth) * 100.0
 
 
-def _flag(cell: str) -> float:
+def parse_flag(cell: str) -> float:
+    """A visibility cell as a number: ``true``/``yes`` 1, ``false``/``no`` 0, empty or bad NaN."""
     text = cell.strip().lower()
     if text in ("", "nan"):
         return math.nan
@@ -110,7 +111,7 @@ def read_visibility(folder: Path) -> dict[int, tuple[float, ...]] | None:
                 except (TypeError, ValueError):
                     continue
                 known = tuple(
-                    f for f in (_flag(row.get(c) or "") for c in columns) if not math.isnan(f)
+                    f for f in (parse_flag(row.get(c) or "") for c in columns) if not math.isnan(f)
                 )
                 if known:
                     out[frame] = known

@@ -50,7 +50,7 @@ from cuetrack.evaluation.metrics import (
     position_errors,
     usable_rows,
 )
-from cuetrack.evaluation.per_frame import HIDDEN_BELOW, VISIBILITY_FILE
+from cuetrack.evaluation.per_frame import HIDDEN_BELOW, VISIBILITY_FILE, parse_flag
 from cuetrack.io.groundtruth import GROUNDTRUTH_FILE
 
 NAN = float("nan")
@@ -60,18 +60,6 @@ FALSE_TRACK_M = 0.5
 FRONTAL_MIN_WIDTH_PX = 30.0
 #: ``tracks.csv`` state of a tracker that claims to follow the head.
 TRACKING = "tracking"
-
-
-def _number(cell: str | None) -> float:
-    text = (cell or "").strip().lower()
-    if text in ("true", "yes"):
-        return 1.0
-    if text in ("false", "no"):
-        return 0.0
-    try:
-        return float(text)
-    except ValueError:
-        return NAN
 
 
 def read_visibility_columns(folder: Path, frames: np.ndarray) -> dict[str, np.ndarray] | None:
@@ -115,7 +103,7 @@ def read_visibility_columns(folder: Path, frames: np.ndarray) -> dict[str, np.nd
                     continue
                 for c, n in names.items():
                     if n != "frame":
-                        out[n][i] = _number(row.get(c))
+                        out[n][i] = parse_flag(row.get(c) or "")
             return out
     return None
 
