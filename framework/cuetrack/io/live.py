@@ -29,8 +29,8 @@ import os
 import threading
 import time
 from collections import deque
-from collections.abc import Callable, Iterator, Sequence
-from dataclasses import dataclass
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass, replace
 from pathlib import Path
 from types import TracebackType
 from typing import Any
@@ -41,7 +41,7 @@ import numpy as np
 from cuetrack.errors import ConfigError, DataError
 from cuetrack.geometry.rig import Rig
 from cuetrack.interfaces import Frame
-from cuetrack.io.live_config import DEFAULT_BUFFER_FRAMES
+from cuetrack.io.live_config import CameraSourceConfig, camera_source_config
 
 log = logging.getLogger(__name__)
 
@@ -467,28 +467,16 @@ class CameraSource:
 
     Parameters
     ----------
-    devices : sequence of int or str
-        One per camera of ``rig``, in rig order: camera indices, video files, image folders or
-        stream URLs. Do not mix files or folders with cameras (their clocks differ).
+    config : CameraSourceConfig
+        The ``source=cameras`` settings (their defaults live there, nowhere else). Used here:
+        ``devices`` (one per camera of ``rig``, in rig order: camera indices, video files, image
+        folders or stream URLs; do not mix files or folders with cameras, their clocks differ),
+        ``realtime``, ``buffer_frames``, ``loop``, ``max_skew_s``, ``fps``, ``fourcc``,
+        ``frame_timeout_s``, and ``calibration``, which only names where ``rig`` came from in
+        :meth:`start_line` (``cameras`` is the rig's selection, made when it was loaded).
     rig : Rig
         The cameras' calibration; each device must deliver its camera's image size (cameras are
         asked for it).
-    realtime : bool
-        True: buffers of ``buffer_frames``, so a slow consumer gets recent frames and the ones it
-        had no time for are dropped (:attr:`dropped_frames`); video files and image folders are
-        replayed on a clock. False: every frame is delivered (the readers wait for the consumer).
-    buffer_frames : int
-        Real-time mode: frames each camera may hold for the consumer before the oldest is dropped.
-        1 always hands over the newest frame (lowest latency; any slow step loses frames).
-    loop : bool
-        Video files and image folders start over at their end (the session runs until stopped).
-    max_skew_s : float, optional
-        Largest spread of capture times paired into one frame; default half the frame period.
-    fps, fourcc : optional
-        Frame rate and pixel format (``"MJPG"``) requested from cameras; ``fps`` is also the rate
-        of image folders (default 30).
-    frame_timeout_s : float
-        A camera silent this long ends the session.
     name : str, optional
         Default: the devices, e.g. ``cameras 0+1`` or ``left+right`` for video files.
 
@@ -512,24 +500,13 @@ class CameraSource:
         Per frame passed to :meth:`estimate_done`: seconds from the hand-over of its images (the
         earliest of its cameras') to the estimate.
     calibration : Path or None
-        Where ``rig`` was read from (set by :func:`open_camera_source`), for the start line.
+        Where ``rig`` was read from (``config.calibration``), for the start line.
     """
 
-    def __init__(
-        self,
-        devices: Sequence[Device],
-        rig: Rig,
-        *,
-        realtime: bool = True,
-        max_skew_s: float | None = None,
-        fps: float | None = None,
-        fourcc: str | None = None,
-        frame_timeout_s: float = 5.0,
-        name: str | None = None,
-        buffer_frames: int = DEFAULT_BUFFER_FRAMES,
-        loop: bool = False,
-    ) -> None:
-        self.devices = tuple(normalise_device(d) for d in devices)
+    def __init__(self, config: CameraSourceConfig, rig: Rig, *, name: str | None = None) -> None:
+        max_skew_s, fps, frame_timeout_s = config.max_skew_s, config.fps, config.frame_timeout_s
+        buffer_frames, loop = config.buffer_frames, config.loop
+        self.devices = tuple(normalise_device(d) for d in config.devices)
         if len(self.devices) < 2:
             raise ConfigError(f"source.devices: need at least 2 cameras, got {len(self.devices)}")
         if len(self.devices) != rig.n_cameras:
@@ -560,12 +537,12 @@ class CameraSource:
             raise ConfigError("source.loop: only video files and image folders can loop")
         self.buffer_frames = int(buffer_frames)
         self.loop = bool(loop)
-        self.calibration: Path | None = None
+        self.calibration = Path(config.calibration) if config.calibration is not None else None
         self.rig = rig
-        self.realtime = bool(realtime)
+        self.realtime = bool(config.realtime)
         self.timestamps_are_media_time = all(files)
         self.frame_timeout_s = float(frame_timeout_s)
-        self._request = (fps, fourcc)
+        self._request = (fps, config.fourcc)
         self._labels = tuple(_describe(d, i) for i, d in enumerate(self.devices))
         self._captures: list[cv2.VideoCapture] | None = self._open_all()
         self.fps = _capture_fps(self._captures[0]) or (float(fps) if fps else DEFAULT_FPS)
@@ -836,7 +813,8 @@ def open_camera_source(
     load_rig: Callable[[Path, list[int] | None], Rig],
     resolve: Callable[[str], Path] = lambda p: Path(p).resolve(),
 ) -> CameraSource:
-    """A :class:`CameraSource` from the ``source=cameras`` config (:class:`CameraSourceConfig`).
+    """A :class:`CameraSource` from the ``source=cameras`` config (:class:`CameraSourceConfig`,
+    or the composed ``cfg.source`` node of that schema).
 
     ``load_rig(path, cameras)`` reads the calibration (:func:`cuetrack.config.rigs.load_rig`:
     any registered calibration loader). ``resolve`` turns the user's relative paths
@@ -844,20 +822,8 @@ def open_camera_source(
     directory the command started in.
     """
     calibration = _calibration_path(params.calibration, resolve)
-    cameras = list(params.cameras) if params.cameras is not None else None
-    rig = load_rig(calibration, cameras)
-    devices = [normalise_device(d) for d in params.devices]
+    config = camera_source_config(params)
+    rig = load_rig(calibration, None if config.cameras is None else list(config.cameras))
+    devices = [normalise_device(d) for d in config.devices]
     devices = [str(resolve(str(d))) if _is_file(d) else d for d in devices]
-    source = CameraSource(
-        devices,
-        rig,
-        realtime=bool(params.realtime),
-        max_skew_s=None if params.max_skew_s is None else float(params.max_skew_s),
-        fps=None if params.fps is None else float(params.fps),
-        fourcc=params.fourcc,
-        frame_timeout_s=float(params.frame_timeout_s),
-        buffer_frames=int(params.buffer_frames),
-        loop=bool(params.loop),
-    )
-    source.calibration = calibration
-    return source
+    return CameraSource(replace(config, devices=devices, calibration=str(calibration)), rig)

@@ -14,7 +14,7 @@ No heavy imports here: this module is imported whenever the schemas are stored.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from typing import Any, Optional
 
 from hydra.core.config_store import ConfigStore
@@ -93,6 +93,24 @@ class CameraSourceConfig:
     fps: Optional[float] = None
     fourcc: Optional[str] = None
     frame_timeout_s: float = 5.0
+
+
+def camera_source_config(params: Any) -> CameraSourceConfig:
+    """``params`` (a :class:`CameraSourceConfig`, or the composed ``cfg.source`` node of its
+    schema, or any object with its fields) as a :class:`CameraSourceConfig`; lists become plain
+    lists. A field ``params`` lacks keeps its default."""
+    if isinstance(params, CameraSourceConfig):
+        return params
+    values = {}
+    for f in fields(CameraSourceConfig):
+        try:
+            value = params[f.name] if hasattr(params, "keys") else getattr(params, f.name)
+        except (KeyError, AttributeError):
+            continue
+        if value is not None and not isinstance(value, (str, int, float, bool)):
+            value = list(value)  # a ListConfig
+        values[f.name] = value
+    return CameraSourceConfig(**values)
 
 
 def store_source_schemas(cs: ConfigStore | None = None) -> None:

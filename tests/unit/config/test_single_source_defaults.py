@@ -29,9 +29,7 @@ MIRROR = 4
 """Shared names from which a constructor counts as re-declaring a dataclass."""
 
 # Owned by branches restructuring them now; strict: when one is fixed, remove it from here.
-PENDING = {
-    "CameraSource": "io/live.py: user-edge's live-run work (CameraSource(CameraSourceConfig))",
-}
+PENDING: dict[str, str] = {}
 
 
 @dataclass(frozen=True)

@@ -19,6 +19,7 @@ from cuetrack.geometry.rig import Rig
 from cuetrack.interfaces import Frame, Source
 from cuetrack.io.calibration import write_calibration
 from cuetrack.io.live import CameraSource, open_camera_source
+from cuetrack.io.live_config import CameraSourceConfig
 
 WIDTH, HEIGHT = 320, 240
 FPS = 20.0
@@ -79,7 +80,9 @@ def videos(tmp_path: Path) -> tuple[Path, Path, Path]:
 
 def test_every_frame_paired_without_realtime(videos):
     left, right, _ = videos
-    source = CameraSource([str(left), str(right)], live_rig(), realtime=False)
+    source = CameraSource(
+        CameraSourceConfig(devices=[str(left), str(right)], realtime=False), live_rig()
+    )
     assert isinstance(source, Source)
     assert (source.fps, source.name, source.max_skew_s) == (FPS, "cam_left+cam_right", 0.5 / FPS)
     frames = list(source)
@@ -107,7 +110,9 @@ def test_every_frame_paired_without_realtime(videos):
 
 def test_realtime_drops_frames_for_a_slow_consumer_and_counts_them(videos):
     left, right, _ = videos
-    source = CameraSource([str(left), str(right)], live_rig(), realtime=True)
+    source = CameraSource(
+        CameraSourceConfig(devices=[str(left), str(right)], realtime=True), live_rig()
+    )
     frames = []
     for frame in source:
         frames.append((frame.index, frame.timestamp, [decode_frame(i) for i in frame.images]))
@@ -130,7 +135,9 @@ def test_realtime_drops_frames_for_a_slow_consumer_and_counts_them(videos):
 
 def test_realtime_replays_video_files_on_their_clock(tmp_path):
     left, right, _ = write_videos(tmp_path, n_frames=10, fps=40.0)
-    source = CameraSource([str(left), str(right)], live_rig(), realtime=True)
+    source = CameraSource(
+        CameraSourceConfig(devices=[str(left), str(right)], realtime=True), live_rig()
+    )
     started = time.monotonic()
     count = sum(1 for _ in source)
     elapsed = time.monotonic() - started
@@ -142,7 +149,10 @@ def test_realtime_replays_video_files_on_their_clock(tmp_path):
 def test_pairs_by_capture_time_and_counts_unpaired(tmp_path):
     left = write_video(tmp_path / "slow.avi", n_frames=10, fps=10.0, camera=0)
     right = write_video(tmp_path / "fast.avi", n_frames=20, fps=20.0, camera=1)
-    source = CameraSource([str(left), str(right)], live_rig(), realtime=False, max_skew_s=0.01)
+    source = CameraSource(
+        CameraSourceConfig(devices=[str(left), str(right)], realtime=False, max_skew_s=0.01),
+        live_rig(),
+    )
     frames = list(source)
     assert len(frames) == 10
     for frame in frames:
@@ -158,7 +168,9 @@ def test_pairs_by_capture_time_and_counts_unpaired(tmp_path):
 def test_ends_with_the_shorter_video(tmp_path):
     left = write_video(tmp_path / "a.avi", n_frames=12, camera=0)
     right = write_video(tmp_path / "b.avi", n_frames=8, camera=1)
-    source = CameraSource([str(left), str(right)], live_rig(), realtime=False)
+    source = CameraSource(
+        CameraSourceConfig(devices=[str(left), str(right)], realtime=False), live_rig()
+    )
     assert len(list(source)) == 8
     assert "b.avi" in source.end_reason
     assert reader_threads() == []
@@ -166,7 +178,9 @@ def test_ends_with_the_shorter_video(tmp_path):
 
 def test_stopping_early_or_interrupt_stops_the_readers(videos):
     left, right, _ = videos
-    source = CameraSource([str(left), str(right)], live_rig(), realtime=False)
+    source = CameraSource(
+        CameraSourceConfig(devices=[str(left), str(right)], realtime=False), live_rig()
+    )
     for frame in source:
         if frame.index == 3:
             break
@@ -193,7 +207,7 @@ def _one_line(error: BaseException) -> str:
 
 def test_a_camera_index_that_does_not_open():
     with pytest.raises(DataError) as err:
-        CameraSource([97, 98], live_rig())
+        CameraSource(CameraSourceConfig(devices=[97, 98]), live_rig())
     text = _one_line(err.value)
     assert "camera index 97" in text and "source.devices[0]" in text and "does not open" in text
 
@@ -201,16 +215,18 @@ def test_a_camera_index_that_does_not_open():
 def test_missing_corrupt_and_wrong_size_videos(videos, tmp_path):
     left, right, _ = videos
     with pytest.raises(DataError, match="not found") as err:
-        CameraSource([str(left), str(tmp_path / "nope.avi")], live_rig())
+        CameraSource(
+            CameraSourceConfig(devices=[str(left), str(tmp_path / "nope.avi")]), live_rig()
+        )
     assert "nope.avi" in _one_line(err.value)
     garbage = tmp_path / "garbage.avi"
     garbage.write_bytes(b"this is not a video" * 50)
     with pytest.raises(DataError, match="cannot be opened as a video") as err:
-        CameraSource([str(garbage), str(right)], live_rig())
+        CameraSource(CameraSourceConfig(devices=[str(garbage), str(right)]), live_rig())
     assert "garbage.avi" in _one_line(err.value)
     small = write_video(tmp_path / "small.avi", n_frames=3, size=(160, 120))
     with pytest.raises(DataError) as err:
-        CameraSource([str(left), str(small)], live_rig())
+        CameraSource(CameraSourceConfig(devices=[str(left), str(small)]), live_rig())
     text = _one_line(err.value)
     assert "small.avi" in text and "160x120" in text and "320x240" in text
 
@@ -218,16 +234,16 @@ def test_missing_corrupt_and_wrong_size_videos(videos, tmp_path):
 def test_device_list_must_match_the_rig(videos):
     left, right, _ = videos
     with pytest.raises(ConfigError, match="at least 2"):
-        CameraSource([str(left)], live_rig())
+        CameraSource(CameraSourceConfig(devices=[str(left)]), live_rig())
     three = Rig(
         live_rig().cameras * 1 + (live_rig().cameras[0],),
         np.stack([np.eye(3)] * 3),
         np.array([[0, 0, 0], [-0.2, 0, 0], [-0.4, 0, 0]], dtype=float),
     )
     with pytest.raises(ConfigError, match="source.cameras"):
-        CameraSource([str(left), str(right)], three)
+        CameraSource(CameraSourceConfig(devices=[str(left), str(right)]), three)
     with pytest.raises(ConfigError, match="cannot be mixed"):
-        CameraSource([str(left), 0], live_rig())
+        CameraSource(CameraSourceConfig(devices=[str(left), 0]), live_rig())
 
 
 def _compose(overrides: list[str]):
@@ -282,20 +298,22 @@ def test_config_errors_are_one_line(videos, tmp_path):
     with pytest.raises(ConfigError, match="not found"):
         open_camera_source(cfg.source, load_rig)
     with pytest.raises(CuetrackError):
-        CameraSource([str(left), str(right)], live_rig(), max_skew_s=-1.0)
+        CameraSource(
+            CameraSourceConfig(devices=[str(left), str(right)], max_skew_s=-1.0), live_rig()
+        )
 
 
 def test_a_stream_is_stamped_by_the_clock_and_ends_when_it_falls_silent(videos, caplog):
     # file:// URLs take the camera/stream path: no pacing, time.monotonic stamps, and a stream
     # that stops delivering ends the session after frame_timeout_s, with a warning.
     left, right, _ = videos
-    source = CameraSource(
-        [f"file://{left}", f"file://{right}"],
-        live_rig(),
+    config = CameraSourceConfig(
+        devices=[f"file://{left}", f"file://{right}"],
         realtime=True,
         frame_timeout_s=0.3,
         max_skew_s=1.0,  # the two streams race through their files: any two frames pair
     )
+    source = CameraSource(config, live_rig())
     assert not source.timestamps_are_media_time and source.name.startswith("cameras ")
     started = time.monotonic()
     with caplog.at_level("WARNING", logger="cuetrack.io.live"):
@@ -327,7 +345,9 @@ def test_image_folders_stand_in_for_cameras_on_their_clock(tmp_path):
     left = write_image_folder(tmp_path / "left", n, camera=0)
     right = write_image_folder(tmp_path / "right", n, camera=1)
     (left / "notes.txt").write_text("not an image")  # ignored
-    source = CameraSource([str(left), str(right)], live_rig(), realtime=True, fps=fps)
+    source = CameraSource(
+        CameraSourceConfig(devices=[str(left), str(right)], realtime=True, fps=fps), live_rig()
+    )
     assert source.fps == fps and source.name == "left+right"
     started = time.monotonic()
     frames = list(source)
@@ -341,12 +361,14 @@ def test_image_folders_stand_in_for_cameras_on_their_clock(tmp_path):
     empty = tmp_path / "empty"
     empty.mkdir()
     with pytest.raises(DataError, match="without readable images"):
-        CameraSource([str(left), str(empty)], live_rig(), fps=fps)
+        CameraSource(CameraSourceConfig(devices=[str(left), str(empty)], fps=fps), live_rig())
 
 
 def test_loop_starts_files_over_with_increasing_times(videos):
     left, right, _ = videos
-    source = CameraSource([str(left), str(right)], live_rig(), realtime=False, loop=True)
+    source = CameraSource(
+        CameraSourceConfig(devices=[str(left), str(right)], realtime=False, loop=True), live_rig()
+    )
     frames = []
     for frame in source:
         frames.append(frame)
@@ -357,7 +379,7 @@ def test_loop_starts_files_over_with_increasing_times(videos):
     np.testing.assert_allclose([f.timestamp for f in frames], np.arange(len(frames)) / FPS)
     assert reader_threads() == []
     with pytest.raises(ConfigError, match="source.loop"):
-        CameraSource([0, 1], live_rig(), loop=True)
+        CameraSource(CameraSourceConfig(devices=[0, 1], loop=True), live_rig())
 
 
 def test_a_slow_step_now_and_then_loses_nothing_with_the_buffer(tmp_path):
@@ -366,7 +388,9 @@ def test_a_slow_step_now_and_then_loses_nothing_with_the_buffer(tmp_path):
     left, right, _ = write_videos(tmp_path, n_frames=16, fps=40.0)
     counts = {}
     for buffer in (1, 5):
-        source = CameraSource([str(left), str(right)], live_rig(), buffer_frames=buffer)
+        source = CameraSource(
+            CameraSourceConfig(devices=[str(left), str(right)], buffer_frames=buffer), live_rig()
+        )
         for frame in source:
             time.sleep((3.0 if frame.index == 4 else 0.25) / 40.0)
             source.estimate_done(frame.index)
@@ -378,12 +402,16 @@ def test_a_slow_step_now_and_then_loses_nothing_with_the_buffer(tmp_path):
     # the slow step delays the frames queued behind it by up to its length
     assert max(latencies) >= 2.0 / 40.0
     with pytest.raises(ConfigError, match="buffer_frames"):
-        CameraSource([str(left), str(right)], live_rig(), buffer_frames=0)
+        CameraSource(
+            CameraSourceConfig(devices=[str(left), str(right)], buffer_frames=0), live_rig()
+        )
 
 
 def test_first_frame_leaves_the_session_at_the_start(videos):
     left, right, _ = videos
-    source = CameraSource([str(left), str(right)], live_rig(), realtime=False)
+    source = CameraSource(
+        CameraSourceConfig(devices=[str(left), str(right)], realtime=False), live_rig()
+    )
     first = source.first_frame()
     assert [decode_frame(i) for i in first.images] == [(0, 0), (0, 1)]
     assert [decode_frame(f.images[0])[0] for f in source] == list(range(N_FRAMES))

@@ -12,6 +12,7 @@ import pytest
 from cuetrack.errors import DataError
 from cuetrack.io.calibration import read_calibration
 from cuetrack.io.live import CameraSource
+from cuetrack.io.live_config import CameraSourceConfig
 from cuetrack.io.live_record import RecordingSource, sigint_deferred
 from cuetrack.io.sequence import SequenceFolder, check_sequence
 
@@ -25,7 +26,9 @@ def videos(tmp_path):
 
 def _camera_source(videos, realtime: bool) -> CameraSource:
     left, right, _ = videos
-    return CameraSource([str(left), str(right)], live_rig(), realtime=realtime)
+    return CameraSource(
+        CameraSourceConfig(devices=[str(left), str(right)], realtime=realtime), live_rig()
+    )
 
 
 def test_recording_reads_back_frame_for_frame(videos, tmp_path):
