@@ -227,6 +227,16 @@ class CharucoCornerDetector:
         order = np.argsort(ids)
         return CharucoCorners(ids[order], pixels[order])
 
+    def detect_mirrored(self, image: np.ndarray) -> CharucoCorners:
+        """Corners in the image flipped left-right (``cv2.flip(image, 1)``), in the flipped
+        image's pixel coordinates.
+
+        A board whose markers are found only here is seen mirrored: from behind (a transparent
+        or double-sided board; the un-mirrored pixels ``W - 1 - u`` then fit the camera as it
+        is) or by a camera whose images are mirrored (the flipped image fits a camera).
+        """
+        return self.detect(cv2.flip(np.ascontiguousarray(image), 1))
+
     def corner_table(self, detections: Sequence[CharucoCorners]) -> np.ndarray:
         """Stack detections into ``(len(detections), n_corners, 2) float64``, NaN where unseen.
 

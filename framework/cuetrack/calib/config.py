@@ -92,6 +92,10 @@ class CalibrateConfig:
     left, right : str
         Glob patterns of image files (paired by position in sorted order), or video files (paired
         frame by frame). Relative paths are relative to the directory the command started in.
+    inputs : list of str or None
+        ChArUco, instead of ``left``/``right``: one video or glob per camera (two or more, camera
+        0 first), calibrated jointly (every camera's pose and every board pose fitted together);
+        the calibration written holds every camera.
     board : BoardConfig
     output : str
         The calibration.yml to write (formats.md).
@@ -102,8 +106,8 @@ class CalibrateConfig:
         are held fixed: only ``R``, ``T`` are estimated (the intrinsics estimated from the views
         are reported beside them). None: estimate the intrinsics from the views.
     intrinsics_cameras : list of int or None
-        Which two cameras of ``intrinsics`` are left and right (its camera ids); None: it must
-        hold exactly two.
+        Which cameras of ``intrinsics`` are left and right (its camera ids), or with ``inputs``
+        which camera each input is; None: it must hold exactly as many cameras.
     min_corners : int
         ChArUco: a view counts when at least this many corners are found (in both images for the
         stereo fit); OpenCV's pose estimation needs 6.
@@ -113,6 +117,7 @@ class CalibrateConfig:
 
     left: str = MISSING
     right: str = MISSING
+    inputs: Optional[list[str]] = None
     board: BoardConfig = field(default_factory=BoardConfig)
     output: str = MISSING
     every: int = 1

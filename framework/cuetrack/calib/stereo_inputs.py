@@ -216,3 +216,47 @@ def stereo_pairs(left: ImageInput, right: ImageInput, every: int = 1) -> Iterato
                 )
         label = left_label if left_label == right_label else f"{left_label}|{right_label}"
         yield StereoPair(label, left_image, right_image, left_name, right_name)
+
+
+def frame_sets(
+    inputs: Sequence[ImageInput], every: int = 1
+) -> Iterator[tuple[str, list[np.ndarray]]]:
+    """Yield every ``every``-th set of synchronised frames of ``inputs`` (one per camera).
+
+    Each input is what :func:`stereo_pairs` takes for one side; frame ``i`` of every input is one
+    moment. Yields ``(label, [grey (H, W) uint8 per camera])``, labels ``"frame 30"`` (videos) or
+    the first camera's file name.
+
+    Raises
+    ------
+    DataError
+        As :func:`stereo_pairs`: a pattern matching nothing, a missing or unreadable file, or
+        inputs with different numbers of frames (naming the first two that differ).
+    ConfigError
+        ``every`` below 1.
+    """
+    if isinstance(every, bool) or not isinstance(every, (int, np.integer)) or every < 1:
+        raise ConfigError(f"every must be a whole number >= 1, got {every!r}")
+    streams = [_open(source, f"camera {i}") for i, source in enumerate(inputs)]
+    counts = [s.known_count for s in streams]
+    for stream, count in zip(streams[1:], counts[1:]):
+        if counts[0] is not None and count is not None and count != counts[0]:
+            raise DataError(_count_mismatch(streams[0], counts[0], stream, count))
+    samples = [s.sample(every) for s in streams]
+    done = 0
+    while True:
+        items = [next(sample, None) for sample in samples]
+        ended = [item is None for item in items]
+        if any(ended):
+            if not all(ended):
+                short = ended.index(True)
+                long = ended.index(False)
+                n_long = done + 1 + sum(1 for _ in samples[long])
+                raise DataError(_count_mismatch(streams[short], done, streams[long], n_long))
+            return
+        done += 1
+        images = [item[2] for item in items if item is not None]
+        if len(images) < len(items) or any(image is None for image in images):
+            continue
+        label = items[0][0] if items[0] is not None else f"frame {done - 1}"
+        yield label, [image for image in images if image is not None]

@@ -7,6 +7,8 @@ calibration.yml.
         board.square=0.025 output=calibration.yml
     cuetrack-calibrate left=cam_0.mp4 right=cam_1.mp4 board.file=charuco.toml \\
         intrinsics=camera_array.toml intrinsics_cameras=[0,1] output=calibration.yml
+    cuetrack-calibrate 'inputs=[cam_0.mp4,cam_1.mp4,cam_2.mp4,cam_3.mp4]' \\
+        board.file=charuco.toml intrinsics=camera_array.toml output=calibration.yml
 
 Chessboard: ``board.columns`` and ``board.rows`` count inner corners. ChArUco
 (``board.kind=charuco``, or ``board.file=charuco.toml`` from caliscope): they count squares.
@@ -152,8 +154,9 @@ def board_spec(board: Any) -> Any:
         raise ConfigError(f"board: {exc}") from None
 
 
-def given_intrinsics(cfg: Any) -> Any:
-    """The ``(left, right)`` cameras of ``cfg.intrinsics`` (held fixed), or None."""
+def given_intrinsics(cfg: Any, n_cameras: int = 2) -> Any:
+    """The ``n_cameras`` cameras of ``cfg.intrinsics`` (held fixed; left, right for two), or
+    None."""
     from cuetrack.config.rigs import load_rig
 
     if cfg.intrinsics is None:
@@ -164,31 +167,89 @@ def given_intrinsics(cfg: Any) -> Any:
     if not path.exists():
         raise ConfigError(f"intrinsics: '{path}' not found")
     cameras = None if cfg.intrinsics_cameras is None else [int(c) for c in cfg.intrinsics_cameras]
-    if cameras is not None and len(cameras) != 2:
-        raise ConfigError(f"intrinsics_cameras must name two cameras (left, right), got {cameras}")
+    which = (
+        "two cameras (left, right)" if n_cameras == 2 else f"{n_cameras} cameras (one per input)"
+    )
+    if cameras is not None and len(cameras) != n_cameras:
+        raise ConfigError(f"intrinsics_cameras must name {which}, got {cameras}")
     rig = load_rig(path, cameras)
-    if cameras is None and rig.n_cameras != 2:
+    if cameras is None and rig.n_cameras != n_cameras:
         raise ConfigError(
-            f"intrinsics: {path} has {rig.n_cameras} cameras; say which are left and right with "
-            "intrinsics_cameras=[A,B]"
+            f"intrinsics: {path} has {rig.n_cameras} cameras; say which are the {which} with "
+            f"intrinsics_cameras=[...]"
         )
-    return rig.cameras[0], rig.cameras[1]
+    return tuple(rig.cameras)
+
+
+def _angle_deg(R: Any) -> float:
+    return float(np.degrees(np.arccos(np.clip((np.trace(R) - 1) / 2, -1, 1))))
+
+
+def rig_report_lines(result: Any, sources: list[str]) -> list[str]:
+    """The summary of a :class:`~cuetrack.calib.charuco_rig.RigCalibration`."""
+    from cuetrack.calib.charuco_rig import AS_IS, MIRRORED_IMAGES
+
+    rig = result.rig
+    lines = [
+        f"joint fit of {rig.n_cameras} cameras over {result.moments} moments: RMS "
+        f"{result.rms:.3f} px" + (" with the given intrinsics" if result.intrinsics_given else "")
+    ]
+    if result.outliers:
+        lines.append(f"left out (error far above the others): {', '.join(result.outliers)}")
+    for c, source in enumerate(sources):
+        lines.append(
+            f"camera {c} ({source}): {result.views[c]} views, RMS {result.camera_rms[c]:.3f} px"
+        )
+        mode = result.mirrored[c]
+        if mode != AS_IS:
+            behind, mirrored = result.mirror_rms[c]
+            lines.append(
+                f"  camera {c}: the board is found only in its images flipped left-right; "
+                + (
+                    f"its images are mirrored (RMS {mirrored:.3f} px, {behind:.3f} px as seen "
+                    "from behind): this calibration is of the flipped images, flip its frames "
+                    "(cv2.flip(frame, 1)) before tracking"
+                    if mode == MIRRORED_IMAGES
+                    else f"it sees the board from behind (RMS {behind:.3f} px, {mirrored:.3f} px "
+                    "if its images were mirrored): its frames are used as they are"
+                )
+            )
+        estimated = result.estimated[c]
+        if estimated is None:
+            lines.append("  estimated: too few views to estimate its intrinsics")
+        else:
+            lines.append(
+                f"  estimated: RMS {result.estimated_rms[c]:.3f} px  {_intrinsics_text(estimated)}"
+            )
+        if result.intrinsics_given:
+            lines.append(f"  given (used): {' ' * 9}{_intrinsics_text(rig.cameras[c])}")
+    for a in range(rig.n_cameras):
+        for b in range(a + 1, rig.n_cameras):
+            R = rig.R[b] @ rig.R[a].T
+            T = rig.T[b] - R @ rig.T[a]
+            lines.append(
+                f"cameras {a}-{b}: distance {np.linalg.norm(T):.4f} m "
+                f"({np.linalg.norm(T) / result.square:.3f} squares), rotation {_angle_deg(R):.2f} deg"
+            )
+    return lines
 
 
 def calibrate(cfg: Any) -> None:
     """The Hydra task: validate, calibrate, report, then (only then) write ``cfg.output``."""
-    from hydra.core.hydra_config import HydraConfig
     from omegaconf import OmegaConf
 
     from cuetrack.calib.charuco_stereo import calibrate_stereo_charuco
     from cuetrack.calib.zhang import calibrate_stereo, check_board
-    from cuetrack.io.atomic import atomic_write_text
-    from cuetrack.io.calibration import validate_rig, write_calibration
 
     check_known_keys(cfg)
     missing = sorted(OmegaConf.missing_keys(cfg))
     if cfg.board.file is not None or cfg.board.kind == "charuco":
         missing = [k for k in missing if not k.startswith("board.")]  # checked by board_spec
+    if cfg.inputs is not None:
+        given = [k for k in ("left", "right") if k not in missing]
+        if given:
+            raise ConfigError(f"inputs=[...] names every camera's views; drop {given[0]}=")
+        missing = [k for k in missing if k not in ("left", "right")]
     if missing:
         raise ConfigError(f"missing required key(s) {', '.join(missing)}; usage: {USAGE}")
     spec = board_spec(cfg.board)
@@ -196,6 +257,10 @@ def calibrate(cfg: Any) -> None:
         check_board(cfg.board.columns, cfg.board.rows, cfg.board.square)
     output = resolve_path(cfg.output)
     check_output(output, cfg.overwrite)
+    if cfg.inputs is not None:
+        lines, rig = _calibrate_rig(cfg, spec)
+        _finish(cfg, output, rig, lines)
+        return
     left, right = resolve_path(cfg.left), resolve_path(cfg.right)
     intrinsics = given_intrinsics(cfg)
 
@@ -209,15 +274,42 @@ def calibrate(cfg: Any) -> None:
             str(left), str(right), spec, every=cfg.every, intrinsics=intrinsics,
             min_corners=cfg.min_corners,
         )  # fmt: skip
-    validate_rig(result.rig, output)
-    lines = report_lines(result, str(left))
+    _finish(cfg, output, result.rig, report_lines(result, str(left)))
+
+
+def _calibrate_rig(cfg: Any, spec: Any) -> tuple[list[str], Any]:
+    """``inputs=[...]``: every camera jointly (ChArUco only); the report lines and the rig."""
+    from cuetrack.calib.charuco_rig import calibrate_rig_charuco
+
+    if spec is None:
+        raise ConfigError(
+            "inputs=[...] (a joint calibration of every camera) needs a ChArUco board: "
+            "board.kind=charuco or board.file=charuco.toml; a chessboard takes left= and right="
+        )
+    sources = [str(resolve_path(p)) for p in cfg.inputs]
+    if len(sources) < 2:
+        raise ConfigError(f"inputs must name at least two cameras' views, got {len(sources)}")
+    result = calibrate_rig_charuco(
+        sources, spec, every=cfg.every, intrinsics=given_intrinsics(cfg, len(sources)),
+        min_corners=cfg.min_corners,
+    )  # fmt: skip
+    return rig_report_lines(result, sources), result.rig
+
+
+def _finish(cfg: Any, output: Path, rig: Any, lines: list[str]) -> None:
+    """Print and save the report, then (only then) write the calibration."""
+    from hydra.core.hydra_config import HydraConfig
+
+    from cuetrack.io.atomic import atomic_write_text
+    from cuetrack.io.calibration import validate_rig, write_calibration
+
+    validate_rig(rig, output)
     for line in lines:
         print(line)
     run_dir = Path(HydraConfig.get().runtime.output_dir)
     atomic_write_text(run_dir / "report.txt", "\n".join(lines) + "\n")
-
     check_output(output, cfg.overwrite)  # again: the file may have appeared meanwhile
-    write_calibration(output, result.rig)
+    write_calibration(output, rig)
     print(f"calibration: {output}")
 
 
