@@ -137,6 +137,7 @@ def calibrate_stereo_charuco(
     singles: tuple[list[_View], list[_View]] = ([], [])
     pairs: list[tuple[_View, _View]] = []
     rejected: list[str] = []
+    mirrored = [0, 0]  # views with the board found only in the flipped image, up to MIN_PAIRS
     size: tuple[int, int] | None = None
     for pair in stereo_pairs(left_images, right_images, every):
         size = (pair.left.shape[1], pair.left.shape[0])
@@ -144,6 +145,10 @@ def calibrate_stereo_charuco(
         for side, corners in enumerate(found):
             if _usable(corners.ids, board, min_corners):
                 singles[side].append(_view(pair.label, corners, corners.ids, board))
+            elif not singles[side] and mirrored[side] < MIN_PAIRS:  # seen mirrored? (cheap)
+                image = pair.left if side == 0 else pair.right
+                flipped = detector.detect_mirrored(image)
+                mirrored[side] += _usable(flipped.ids, board, min_corners)
         common = np.intersect1d(found[0].ids, found[1].ids)
         if not _usable(common, board, min_corners):
             rejected.append(pair.label)
@@ -156,6 +161,13 @@ def calibrate_stereo_charuco(
     what = f"ChArUco board {spec.columns}x{spec.rows} ({spec.dictionary})"
     if n_pairs == 0:
         raise DataError(f"no image pairs to calibrate from under {source}")
+    for side, name in ((0, "left"), (1, "right")):
+        if not singles[side] and mirrored[side] >= MIN_PAIRS:
+            raise DataError(
+                f"the {what} is found only in the {name} images flipped left-right "
+                f"({mirrored[side]} of {n_pairs}): that camera sees the board from behind or its "
+                "images are mirrored; calibrate with inputs=[LEFT,RIGHT], which tells the two apart"
+            )
     if len(pairs) < MIN_PAIRS:
         raise DataError(
             f"{what} found with {min_corners}+ common corners in only {len(pairs)} of {n_pairs} "

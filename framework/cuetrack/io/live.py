@@ -2,11 +2,12 @@
 
 One reader thread per camera grabs frames and stamps each with its capture time; the consumer
 (the tracking loop) pairs the cameras' frames by nearest capture time. In real-time mode each
-camera hands over through a buffer of ``buffer_frames`` frames; when it is full the oldest frame
-is replaced by the newest, so a slow tracker never falls further behind than the buffer, and the
-replaced frames are counted in :attr:`CameraSource.dropped_frames`. A tracker that keeps up on
-average loses nothing to a slow step now and then. Otherwise (``realtime=False``) the buffers
-block the readers, and every frame is delivered.
+camera hands over through a buffer of ``buffer_s`` seconds of frames (or ``buffer_frames``);
+when it is full the oldest frame is replaced by the newest, so a slow tracker never falls further
+behind than the buffer, and the replaced frames are counted in
+:attr:`CameraSource.dropped_frames`. A tracker that keeps up on average loses nothing to a slow
+step now and then. Otherwise (``realtime=False``) the buffers block the readers, and every frame
+is delivered.
 
 Devices are camera indices (``0``), video files, image folders or stream URLs. cv2.VideoCapture
 opens all but folders (read by :class:`ImageFolderCapture`, which behaves like a capture), so
@@ -471,8 +472,8 @@ class CameraSource:
         The ``source=cameras`` settings (their defaults live there, nowhere else). Used here:
         ``devices`` (one per camera of ``rig``, in rig order: camera indices, video files, image
         folders or stream URLs; do not mix files or folders with cameras, their clocks differ),
-        ``realtime``, ``buffer_frames``, ``loop``, ``max_skew_s``, ``fps``, ``fourcc``,
-        ``frame_timeout_s``, and ``calibration``, which only names where ``rig`` came from in
+        ``realtime``, ``buffer_s``, ``buffer_frames``, ``loop``, ``max_skew_s``, ``fps``,
+        ``fourcc``, ``frame_timeout_s``, and ``calibration``, which only names where ``rig`` came from in
         :meth:`start_line` (``cameras`` is the rig's selection, made when it was loaded).
     rig : Rig
         The cameras' calibration; each device must deliver its camera's image size (cameras are
@@ -486,6 +487,8 @@ class CameraSource:
     name : str
     fps : float
         Nominal frame rate (the first capture's, else ``fps``, else 30).
+    buffer_frames : int
+        Real time: frames each camera may hold (``buffer_frames``, else ``buffer_s`` at ``fps``).
     timestamps_are_media_time : bool
         True for video files (times are the videos' own), False for cameras (seconds since
         iteration started, from ``time.monotonic`` at each grab).
@@ -525,7 +528,7 @@ class CameraSource:
             raise ConfigError(f"source.frame_timeout_s: must be positive, got {frame_timeout_s}")
         if fps is not None and not (math.isfinite(fps) and fps > 0):
             raise ConfigError(f"source.fps: must be positive, got {fps}")
-        if (
+        if buffer_frames is not None and (
             isinstance(buffer_frames, bool)
             or not isinstance(buffer_frames, int)
             or buffer_frames < 1
@@ -533,9 +536,10 @@ class CameraSource:
             raise ConfigError(
                 f"source.buffer_frames: must be a whole number >= 1, got {buffer_frames!r}"
             )
+        if not (math.isfinite(config.buffer_s) and config.buffer_s >= 0):
+            raise ConfigError(f"source.buffer_s: must be >= 0 seconds, got {config.buffer_s}")
         if loop and not all(files):
             raise ConfigError("source.loop: only video files and image folders can loop")
-        self.buffer_frames = int(buffer_frames)
         self.loop = bool(loop)
         self.calibration = Path(config.calibration) if config.calibration is not None else None
         self.rig = rig
@@ -547,6 +551,11 @@ class CameraSource:
         self._captures: list[cv2.VideoCapture] | None = self._open_all()
         self.fps = _capture_fps(self._captures[0]) or (float(fps) if fps else DEFAULT_FPS)
         self.max_skew_s = float(max_skew_s) if max_skew_s is not None else 0.5 / self.fps
+        self.buffer_frames = (
+            int(buffer_frames)
+            if buffer_frames is not None
+            else max(1, math.ceil(float(config.buffer_s) * self.fps - 1e-9))
+        )
         self.name = name or self._default_name()
         self.delivered_frames = 0
         self.dropped_frames = 0
@@ -647,7 +656,7 @@ class CameraSource:
         cameras = self.rig.cameras
         sizes = sorted({f"{c.width}x{c.height}" for c in cameras})
         mode = (
-            f"real time, buffer {self.buffer_frames} frames"
+            f"real time, buffer {self.buffer_frames} frames ({self.buffer_frames / self.fps:.2f} s)"
             if self.realtime
             else "every frame (realtime=false)"
         )

@@ -19,9 +19,6 @@ from typing import Any, Optional
 
 from hydra.core.config_store import ConfigStore
 
-#: Real-time mode: frames each camera may buffer before the oldest is dropped (``buffer_frames``).
-DEFAULT_BUFFER_FRAMES = 5
-
 
 @dataclass
 class SequenceSourceConfig:
@@ -58,14 +55,19 @@ class CameraSourceConfig:
         Which cameras of the calibration the devices are (calibration ids, in device order);
         None: all of them, and there must be as many as devices.
     realtime : bool
-        True: never fall behind the cameras by more than ``buffer_frames``; a frame the tracker
+        True: never fall behind the cameras by more than the buffer; a frame the tracker
         had no time for is dropped (and counted). Video files and image folders are replayed on
         a clock at their frame rate. False: deliver every frame, however slow the tracker (files:
         as fast as it goes).
-    buffer_frames : int
-        Real time: frames each camera may hold while the tracker is busy before the oldest is
-        dropped; absorbs a slow step now and then, at the cost of up to this many frame periods
-        of latency. 1: always the newest frame.
+    buffer_s : float
+        Real time: how long a stretch of frames each camera may hold while the tracker is busy
+        before the oldest is dropped, seconds (``ceil(buffer_s * fps)`` frames, at least 1). It
+        absorbs a slow step now and then (a face search that (re)starts the track costs several
+        frame periods) at the cost of up to this much latency until the tracker has caught up.
+        In seconds, not frames, because those slow steps take a time, whatever the frame rate.
+    buffer_frames : int or None
+        The same in frames, instead of ``buffer_s``; 1: always the newest frame (lowest latency,
+        but any slow step loses frames).
     loop : bool
         Video files and image folders start over at their end (stop with Ctrl-C or
         ``max_frames``).
@@ -87,7 +89,8 @@ class CameraSourceConfig:
     calibration: Optional[str] = None
     cameras: Optional[list[int]] = None
     realtime: bool = True
-    buffer_frames: int = DEFAULT_BUFFER_FRAMES
+    buffer_s: float = 1.0
+    buffer_frames: Optional[int] = None
     loop: bool = False
     max_skew_s: Optional[float] = None
     fps: Optional[float] = None

@@ -143,3 +143,13 @@ def test_the_real_camera_behind_the_board_is_found_and_fits(shared_data):
     assert behind < 1.0 < 3 * behind < mirrored
     for b in range(1, 4):
         _check_pose(result, b, reference.R[b], reference.T[b], distance_rtol=0.02, degrees=1.0)
+
+
+def test_the_pairwise_command_names_a_board_seen_only_mirrored():
+    from cuetrack.calib.charuco_stereo import calibrate_stereo_charuco
+
+    front = rendered_views(FRONT_POSES, n_views=4)
+    mirrored = [cv2.flip(image, 1) for image in front[1]]
+    with pytest.raises(DataError, match="only in the right images flipped") as err:
+        calibrate_stereo_charuco(front[0], mirrored, SPEC)
+    assert "inputs=[LEFT,RIGHT]" in str(err.value) and "\n" not in str(err.value)

@@ -110,9 +110,9 @@ def test_every_frame_paired_without_realtime(videos):
 
 def test_realtime_drops_frames_for_a_slow_consumer_and_counts_them(videos):
     left, right, _ = videos
-    source = CameraSource(
-        CameraSourceConfig(devices=[str(left), str(right)], realtime=True), live_rig()
-    )
+    # a buffer a quarter of the clip: a consumer 2.5 times too slow overflows it
+    config = CameraSourceConfig(devices=[str(left), str(right)], realtime=True, buffer_frames=5)
+    source = CameraSource(config, live_rig())
     frames = []
     for frame in source:
         frames.append((frame.index, frame.timestamp, [decode_frame(i) for i in frame.images]))
@@ -416,3 +416,15 @@ def test_first_frame_leaves_the_session_at_the_start(videos):
     assert [decode_frame(i) for i in first.images] == [(0, 0), (0, 1)]
     assert [decode_frame(f.images[0])[0] for f in source] == list(range(N_FRAMES))
     assert "baseline 0.200 m" in source.start_line()
+
+
+def test_the_buffer_is_a_time_by_default(tmp_path):
+    # A slow step takes a time (a face search: several frame periods), whatever the frame rate.
+    for fps in (6.0, 40.0):
+        left, right, _ = write_videos(tmp_path / f"{fps:g}", n_frames=2, fps=fps)
+        source = CameraSource(CameraSourceConfig(devices=[str(left), str(right)]), live_rig())
+        assert source.buffer_frames == round(CameraSourceConfig().buffer_s * fps)
+        half = CameraSourceConfig(devices=[str(left), str(right)], buffer_s=0.5, buffer_frames=3)
+        assert CameraSource(half, live_rig()).buffer_frames == 3  # frames, when given, win
+    with pytest.raises(ConfigError, match="buffer_s"):
+        CameraSource(CameraSourceConfig(devices=[str(left), str(right)], buffer_s=-1), live_rig())

@@ -26,8 +26,10 @@ def videos(tmp_path):
 
 def _camera_source(videos, realtime: bool) -> CameraSource:
     left, right, _ = videos
+    # buffer_frames=5: a quarter of the clip, so a consumer 2.5 times too slow drops frames
     return CameraSource(
-        CameraSourceConfig(devices=[str(left), str(right)], realtime=realtime), live_rig()
+        CameraSourceConfig(devices=[str(left), str(right)], realtime=realtime, buffer_frames=5),
+        live_rig(),
     )
 
 
