@@ -94,11 +94,14 @@ def run(argv: Sequence[str]) -> str:
         result = import_caliscope(
             source, cams, values["out"], max_frames=max_frames, every=every, overwrite=overwrite
         )
-    return (
-        f"wrote {result.out_dir}: {result.n_frames} frames of cameras {result.cams[0]} (left) and "
-        f"{result.cams[1]} (right), sync_index {int(result.sync_indices[0])}.."
-        f"{int(result.sync_indices[-1])}, {result.fps:.3g} fps; files calibration.yml, "
-        f"sequence.yml, timestamps.csv, left/, right/"
+    return "\n".join(
+        [
+            f"wrote {result.out_dir}: {result.n_frames} frames of cameras {result.cams[0]} (left) "
+            f"and {result.cams[1]} (right), sync_index {int(result.sync_indices[0])}.."
+            f"{int(result.sync_indices[-1])}, {result.fps:.3g} fps; files calibration.yml, "
+            f"sequence.yml, timestamps.csv, left/, right/",
+            *result.notes,
+        ]
     )
 
 

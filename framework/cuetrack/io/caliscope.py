@@ -365,6 +365,8 @@ class ImportResult:
     n_frames: int
     sync_indices: np.ndarray  # (F,) int64, the caliscope sync index of every frame written
     fps: float
+    #: One line per camera whose ChArUco board is found only in flipped frames (else empty).
+    notes: tuple[str, ...] = ()
 
 
 def import_caliscope(
@@ -481,7 +483,68 @@ def import_caliscope(
             written += 1
         for stream in streams:
             stream.close()  # type: ignore[attr-defined]
-    return ImportResult(Path(out_dir), (cams[0], cams[1]), written, common[:written], fps)
+    notes = tuple(
+        note
+        for cam, video in zip(cams, videos)
+        if (note := mirrored_board_note(session_dir, cam, video)) is not None
+    )
+    return ImportResult(Path(out_dir), (cams[0], cams[1]), written, common[:written], fps, notes)
+
+
+#: Frames of a camera's video searched for the board when checking how it sees it.
+BOARD_SAMPLES = 24
+
+
+def board_seen_mirrored(video: Path, spec: object, samples: int = BOARD_SAMPLES) -> bool | None:
+    """How ``video`` shows the ChArUco board ``spec``: True if its markers are found only in
+    frames flipped left-right, False if found as they are, None if not found in ``samples``
+    frames spread over the video."""
+    from cuetrack.calib.charuco import CharucoCornerDetector
+
+    detector = CharucoCornerDetector(spec)  # type: ignore[arg-type]
+    capture = cv2.VideoCapture(str(video))
+    try:
+        count = int(capture.get(cv2.CAP_PROP_FRAME_COUNT))
+        step = max(1, count // samples) if count > 0 else 1
+        flipped = False
+        for i in range(step * samples):
+            if not capture.grab():
+                break
+            if i % step:
+                continue
+            ok, image = capture.retrieve()
+            if not ok:
+                continue
+            if len(detector.detect(image)) >= 6:
+                return False
+            flipped = flipped or len(detector.detect_mirrored(image)) >= 6
+    finally:
+        capture.release()
+    return True if flipped else None
+
+
+def mirrored_board_note(session_dir: Path, cam: int, video: Path) -> str | None:
+    """One line when camera ``cam`` finds the session's ChArUco board (``charuco.toml``) only in
+    flipped frames; None otherwise (or without a board file).
+
+    caliscope then un-mirrors the corners it finds, so its calibration is of the frames as
+    recorded, which are imported as they are: right for a camera that sees the board from behind
+    (a transparent or double-sided board), wrong for one whose images are mirrored, which
+    ``cuetrack-calibrate inputs=[...]`` tells apart.
+    """
+    from cuetrack.calib.charuco import CharucoBoardSpec
+
+    board_file = session_dir / "charuco.toml"
+    if not board_file.is_file():
+        return None
+    if not board_seen_mirrored(video, CharucoBoardSpec.from_caliscope(board_file)):
+        return None
+    return (
+        f"camera {cam}: the ChArUco board is found only in its frames flipped left-right; "
+        "caliscope un-mirrors those corners, so it sees the board from behind and its frames "
+        "are imported as recorded (if its images are mirrored instead, cuetrack-calibrate "
+        "inputs=[...] says so)"
+    )
 
 
 def _check_video(video: Path, camera: Camera, needed: int, listed: int) -> None:

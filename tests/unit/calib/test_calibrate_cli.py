@@ -164,7 +164,9 @@ def test_appended_unknown_key_is_refused(tmp_path):
     proc = run(
         ["left=a*.png", "right=b*.png", *BOARD, "output=out.yml", "+board.sqaure=1"], tmp_path
     )
-    assert_one_line_error(proc, r"unknown config key 'board.sqaure'; known: every, intrinsics, ")
+    assert_one_line_error(
+        proc, r"unknown config key 'board.sqaure'; known: every, inputs, intrinsics, "
+    )
     assert not (tmp_path / "out.yml").exists()
 
 
@@ -250,3 +252,11 @@ def test_charuco_end_to_end_on_rendered_views(tmp_path):
     rig = read_calibration(tmp_path / "out.yml")
     np.testing.assert_array_equal(rig.cameras[0].K, camera.K)  # the given intrinsics, fixed
     assert np.linalg.norm(rig.T[1]) == pytest.approx(np.linalg.norm(T), rel=0.005)
+
+
+def test_inputs_exclude_left_right_and_need_a_charuco_board(tmp_path):
+    common = ["inputs=[a.mp4,b.mp4]", f"output={tmp_path / 'c.yml'}"]
+    proc = run(["left=a.mp4", *common, "board.file=charuco.toml"], tmp_path)
+    assert_one_line_error(proc, r"inputs=\[\.\.\.\] names every camera's views; drop left=")
+    proc = run([*common, "board.columns=9", "board.rows=6", "board.square=0.025"], tmp_path)
+    assert_one_line_error(proc, r"inputs=\[\.\.\.\] .* needs a ChArUco board")
