@@ -238,10 +238,17 @@ def frame_sets(
     if isinstance(every, bool) or not isinstance(every, (int, np.integer)) or every < 1:
         raise ConfigError(f"every must be a whole number >= 1, got {every!r}")
     streams = [_open(source, f"camera {i}") for i, source in enumerate(inputs)]
+
+    def mismatch(a: int, n_a: int, b: int, n_b: int) -> str:
+        return (
+            f"camera {a} has {n_a} {_noun(streams[a])}, camera {b} has {n_b} "
+            f"({streams[a].description} vs {streams[b].description})"
+        )
+
     counts = [s.known_count for s in streams]
-    for stream, count in zip(streams[1:], counts[1:]):
+    for c, count in enumerate(counts[1:], start=1):
         if counts[0] is not None and count is not None and count != counts[0]:
-            raise DataError(_count_mismatch(streams[0], counts[0], stream, count))
+            raise DataError(mismatch(0, counts[0], c, count))
     samples = [s.sample(every) for s in streams]
     done = 0
     while True:
@@ -252,7 +259,7 @@ def frame_sets(
                 short = ended.index(True)
                 long = ended.index(False)
                 n_long = done + 1 + sum(1 for _ in samples[long])
-                raise DataError(_count_mismatch(streams[short], done, streams[long], n_long))
+                raise DataError(mismatch(short, done, long, n_long))
             return
         done += 1
         images = [item[2] for item in items if item is not None]

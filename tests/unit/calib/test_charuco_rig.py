@@ -153,3 +153,9 @@ def test_the_pairwise_command_names_a_board_seen_only_mirrored():
     with pytest.raises(DataError, match="only in the right images flipped") as err:
         calibrate_stereo_charuco(front[0], mirrored, SPEC)
     assert "inputs=[LEFT,RIGHT]" in str(err.value) and "\n" not in str(err.value)
+
+
+def test_inputs_of_different_lengths_are_one_line():
+    front = rendered_views(FRONT_POSES, n_views=3)
+    with pytest.raises(DataError, match="camera 0 has 3 images, camera 1 has 2"):
+        calibrate_rig_charuco([front[0], front[1][:2]], SPEC)
