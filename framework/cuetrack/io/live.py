@@ -2,11 +2,12 @@
 
 One reader thread per camera grabs frames and stamps each with its capture time; the consumer
 (the tracking loop) pairs the cameras' frames by nearest capture time. In real-time mode each
-camera hands over through a buffer of ``buffer_frames`` frames; when it is full the oldest frame
-is replaced by the newest, so a slow tracker never falls further behind than the buffer, and the
-replaced frames are counted in :attr:`CameraSource.dropped_frames`. A tracker that keeps up on
-average loses nothing to a slow step now and then. Otherwise (``realtime=False``) the buffers
-block the readers, and every frame is delivered.
+camera hands over through a buffer of ``buffer_s`` seconds of frames (or ``buffer_frames``);
+when it is full the oldest frame is replaced by the newest, so a slow tracker never falls further
+behind than the buffer, and the replaced frames are counted in
+:attr:`CameraSource.dropped_frames`. A tracker that keeps up on average loses nothing to a slow
+step now and then. Otherwise (``realtime=False``) the buffers block the readers, and every frame
+is delivered.
 
 Devices are camera indices (``0``), video files, image folders or stream URLs. cv2.VideoCapture
 opens all but folders (read by :class:`ImageFolderCapture`, which behaves like a capture), so
@@ -29,8 +30,8 @@ import os
 import threading
 import time
 from collections import deque
-from collections.abc import Callable, Iterator, Sequence
-from dataclasses import dataclass
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass, replace
 from pathlib import Path
 from types import TracebackType
 from typing import Any
@@ -41,7 +42,7 @@ import numpy as np
 from cuetrack.errors import ConfigError, DataError
 from cuetrack.geometry.rig import Rig
 from cuetrack.interfaces import Frame
-from cuetrack.io.live_config import DEFAULT_BUFFER_FRAMES
+from cuetrack.io.live_config import CameraSourceConfig, camera_source_config
 
 log = logging.getLogger(__name__)
 
@@ -467,28 +468,16 @@ class CameraSource:
 
     Parameters
     ----------
-    devices : sequence of int or str
-        One per camera of ``rig``, in rig order: camera indices, video files, image folders or
-        stream URLs. Do not mix files or folders with cameras (their clocks differ).
+    config : CameraSourceConfig
+        The ``source=cameras`` settings (their defaults live there, nowhere else). Used here:
+        ``devices`` (one per camera of ``rig``, in rig order: camera indices, video files, image
+        folders or stream URLs; do not mix files or folders with cameras, their clocks differ),
+        ``realtime``, ``buffer_s``, ``buffer_frames``, ``loop``, ``max_skew_s``, ``fps``,
+        ``fourcc``, ``frame_timeout_s``, and ``calibration``, which only names where ``rig`` came from in
+        :meth:`start_line` (``cameras`` is the rig's selection, made when it was loaded).
     rig : Rig
         The cameras' calibration; each device must deliver its camera's image size (cameras are
         asked for it).
-    realtime : bool
-        True: buffers of ``buffer_frames``, so a slow consumer gets recent frames and the ones it
-        had no time for are dropped (:attr:`dropped_frames`); video files and image folders are
-        replayed on a clock. False: every frame is delivered (the readers wait for the consumer).
-    buffer_frames : int
-        Real-time mode: frames each camera may hold for the consumer before the oldest is dropped.
-        1 always hands over the newest frame (lowest latency; any slow step loses frames).
-    loop : bool
-        Video files and image folders start over at their end (the session runs until stopped).
-    max_skew_s : float, optional
-        Largest spread of capture times paired into one frame; default half the frame period.
-    fps, fourcc : optional
-        Frame rate and pixel format (``"MJPG"``) requested from cameras; ``fps`` is also the rate
-        of image folders (default 30).
-    frame_timeout_s : float
-        A camera silent this long ends the session.
     name : str, optional
         Default: the devices, e.g. ``cameras 0+1`` or ``left+right`` for video files.
 
@@ -498,6 +487,8 @@ class CameraSource:
     name : str
     fps : float
         Nominal frame rate (the first capture's, else ``fps``, else 30).
+    buffer_frames : int
+        Real time: frames each camera may hold (``buffer_frames``, else ``buffer_s`` at ``fps``).
     timestamps_are_media_time : bool
         True for video files (times are the videos' own), False for cameras (seconds since
         iteration started, from ``time.monotonic`` at each grab).
@@ -512,24 +503,13 @@ class CameraSource:
         Per frame passed to :meth:`estimate_done`: seconds from the hand-over of its images (the
         earliest of its cameras') to the estimate.
     calibration : Path or None
-        Where ``rig`` was read from (set by :func:`open_camera_source`), for the start line.
+        Where ``rig`` was read from (``config.calibration``), for the start line.
     """
 
-    def __init__(
-        self,
-        devices: Sequence[Device],
-        rig: Rig,
-        *,
-        realtime: bool = True,
-        max_skew_s: float | None = None,
-        fps: float | None = None,
-        fourcc: str | None = None,
-        frame_timeout_s: float = 5.0,
-        name: str | None = None,
-        buffer_frames: int = DEFAULT_BUFFER_FRAMES,
-        loop: bool = False,
-    ) -> None:
-        self.devices = tuple(normalise_device(d) for d in devices)
+    def __init__(self, config: CameraSourceConfig, rig: Rig, *, name: str | None = None) -> None:
+        max_skew_s, fps, frame_timeout_s = config.max_skew_s, config.fps, config.frame_timeout_s
+        buffer_frames, loop = config.buffer_frames, config.loop
+        self.devices = tuple(normalise_device(d) for d in config.devices)
         if len(self.devices) < 2:
             raise ConfigError(f"source.devices: need at least 2 cameras, got {len(self.devices)}")
         if len(self.devices) != rig.n_cameras:
@@ -548,7 +528,7 @@ class CameraSource:
             raise ConfigError(f"source.frame_timeout_s: must be positive, got {frame_timeout_s}")
         if fps is not None and not (math.isfinite(fps) and fps > 0):
             raise ConfigError(f"source.fps: must be positive, got {fps}")
-        if (
+        if buffer_frames is not None and (
             isinstance(buffer_frames, bool)
             or not isinstance(buffer_frames, int)
             or buffer_frames < 1
@@ -556,20 +536,26 @@ class CameraSource:
             raise ConfigError(
                 f"source.buffer_frames: must be a whole number >= 1, got {buffer_frames!r}"
             )
+        if not (math.isfinite(config.buffer_s) and config.buffer_s >= 0):
+            raise ConfigError(f"source.buffer_s: must be >= 0 seconds, got {config.buffer_s}")
         if loop and not all(files):
             raise ConfigError("source.loop: only video files and image folders can loop")
-        self.buffer_frames = int(buffer_frames)
         self.loop = bool(loop)
-        self.calibration: Path | None = None
+        self.calibration = Path(config.calibration) if config.calibration is not None else None
         self.rig = rig
-        self.realtime = bool(realtime)
+        self.realtime = bool(config.realtime)
         self.timestamps_are_media_time = all(files)
         self.frame_timeout_s = float(frame_timeout_s)
-        self._request = (fps, fourcc)
+        self._request = (fps, config.fourcc)
         self._labels = tuple(_describe(d, i) for i, d in enumerate(self.devices))
         self._captures: list[cv2.VideoCapture] | None = self._open_all()
         self.fps = _capture_fps(self._captures[0]) or (float(fps) if fps else DEFAULT_FPS)
         self.max_skew_s = float(max_skew_s) if max_skew_s is not None else 0.5 / self.fps
+        self.buffer_frames = (
+            int(buffer_frames)
+            if buffer_frames is not None
+            else max(1, math.ceil(float(config.buffer_s) * self.fps - 1e-9))
+        )
         self.name = name or self._default_name()
         self.delivered_frames = 0
         self.dropped_frames = 0
@@ -670,7 +656,7 @@ class CameraSource:
         cameras = self.rig.cameras
         sizes = sorted({f"{c.width}x{c.height}" for c in cameras})
         mode = (
-            f"real time, buffer {self.buffer_frames} frames"
+            f"real time, buffer {self.buffer_frames} frames ({self.buffer_frames / self.fps:.2f} s)"
             if self.realtime
             else "every frame (realtime=false)"
         )
@@ -836,7 +822,8 @@ def open_camera_source(
     load_rig: Callable[[Path, list[int] | None], Rig],
     resolve: Callable[[str], Path] = lambda p: Path(p).resolve(),
 ) -> CameraSource:
-    """A :class:`CameraSource` from the ``source=cameras`` config (:class:`CameraSourceConfig`).
+    """A :class:`CameraSource` from the ``source=cameras`` config (:class:`CameraSourceConfig`,
+    or the composed ``cfg.source`` node of that schema).
 
     ``load_rig(path, cameras)`` reads the calibration (:func:`cuetrack.config.rigs.load_rig`:
     any registered calibration loader). ``resolve`` turns the user's relative paths
@@ -844,20 +831,8 @@ def open_camera_source(
     directory the command started in.
     """
     calibration = _calibration_path(params.calibration, resolve)
-    cameras = list(params.cameras) if params.cameras is not None else None
-    rig = load_rig(calibration, cameras)
-    devices = [normalise_device(d) for d in params.devices]
+    config = camera_source_config(params)
+    rig = load_rig(calibration, None if config.cameras is None else list(config.cameras))
+    devices = [normalise_device(d) for d in config.devices]
     devices = [str(resolve(str(d))) if _is_file(d) else d for d in devices]
-    source = CameraSource(
-        devices,
-        rig,
-        realtime=bool(params.realtime),
-        max_skew_s=None if params.max_skew_s is None else float(params.max_skew_s),
-        fps=None if params.fps is None else float(params.fps),
-        fourcc=params.fourcc,
-        frame_timeout_s=float(params.frame_timeout_s),
-        buffer_frames=int(params.buffer_frames),
-        loop=bool(params.loop),
-    )
-    source.calibration = calibration
-    return source
+    return CameraSource(replace(config, devices=devices, calibration=str(calibration)), rig)
