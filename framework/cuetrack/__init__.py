@@ -1,9 +1,23 @@
 """cuetrack: 3D head tracking with calibrated cameras and a colour-based particle filter.
 
-The public facade for plugins: import what a plugin needs from here or from the documented
-submodules (``cuetrack.interfaces``, ``cuetrack.geometry``, ``cuetrack.vision``).
+The public facade. For scripts and notebooks, the Python API (:mod:`cuetrack.api`):
+:func:`open_sequence`, :func:`compose_tracker`, :meth:`ComposedTracker.track` and
+:func:`evaluate`, with the command line's composition and checks (errors are
+:class:`CuetrackError`: :class:`ConfigError`, :class:`DataError`). For plugins: what a plugin
+needs is here or in the documented submodules (``cuetrack.interfaces``, ``cuetrack.geometry``,
+``cuetrack.vision``).
 """
 
+from importlib.metadata import PackageNotFoundError, version
+
+from cuetrack.api import (
+    ComposedTracker,
+    TrackedFrame,
+    TrackResult,
+    compose_tracker,
+    evaluate,
+    open_sequence,
+)
 from cuetrack.errors import ConfigError, CuetrackError, DataError
 from cuetrack.interfaces import (
     Cue,
@@ -22,9 +36,13 @@ from cuetrack.interfaces import (
 )
 from cuetrack.plugin_host.hookspecs import hookimpl
 
-__version__ = "0.1.0"
+try:  # one place for the version: pyproject.toml, through the installed metadata
+    __version__ = version("cuetrack")
+except PackageNotFoundError:  # pragma: no cover - a source tree that was never installed
+    __version__ = "0+unknown"
 
 __all__ = [
+    "ComposedTracker",
     "ConfigError",
     "Cue",
     "CuetrackError",
@@ -40,6 +58,12 @@ __all__ = [
     "Resampler",
     "Source",
     "TargetInfo",
+    "TrackResult",
+    "TrackedFrame",
     "Tracker",
+    "__version__",
+    "compose_tracker",
+    "evaluate",
     "hookimpl",
+    "open_sequence",
 ]

@@ -100,7 +100,12 @@ def run_hydra_command(
     """Run ``task(cfg)`` as a Hydra app named after ``config_name``, with cuetrack's error rules."""
     import hydra
 
+    from cuetrack.cli.help import handle_info_flags
+
     argv = sys.argv[1:] if argv is None else argv
+    doc = sys.modules[task.__module__].__doc__ or ""
+    if handle_info_flags(argv, f"cuetrack-{config_name}", doc, config_name):
+        return
     try:
         disable = disabled_plugins(argv)
         if disable:

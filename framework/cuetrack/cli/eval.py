@@ -1,5 +1,10 @@
 """``cuetrack-eval``: one tracker on one sequence -> metrics.json, tracks.csv, config.yaml.
 
+With ``-m`` a sweep over trackers, settings, sequences and seeds (``scene_seed`` the simulated
+scene's, ``seed`` the tracker's), ending in a report.
+
+Examples::
+
     cuetrack-eval scenario=occlusion tracker=triangulation_kalman
     cuetrack-eval sequence=PATH 'metrics=[position_error,coverage]' max_frames=100
     cuetrack-eval -m tracker=particle_filter,triangulation_kalman sequence=sim:walk,sim:fast seed=0,1
@@ -35,7 +40,17 @@ from typing import Any
 
 from cuetrack.cli.common import cli_entry
 
-_INFO_FLAGS = ("--help", "-h", "--hydra-help", "--info", "-i", "--cfg", "-c", "--shell-completion")
+_INFO_FLAGS = (
+    "--help",
+    "-h",
+    "--version",
+    "--hydra-help",
+    "--info",
+    "-i",
+    "--cfg",
+    "-c",
+    "--shell-completion",
+)
 
 
 def _show(values: dict[str, Any], key: str, scale: float = 1.0, unit: str = "") -> str:

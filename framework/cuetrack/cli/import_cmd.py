@@ -1,11 +1,20 @@
-"""``cuetrack-import``: convert recordings of other tools into sequence folders.
+"""``cuetrack-import``: convert a recording of another tool into a sequence folder.
+
+Reads a caliscope session (its videos, frame_timestamps.csv and camera_array.toml) and writes a
+sequence folder (calibration.yml, sequence.yml, timestamps.csv, left/, right/) that every other
+command reads with ``sequence=DIR``.
 
 Usage::
 
     cuetrack-import caliscope SESSION_DIR out=DIR [cams=[0,1]] [max_frames=N] [every=K] [overwrite=true]
 
-Arguments are ``key=value`` pairs (Hydra-like, but parsed plainly: no config is composed).
-Errors print one line ``cuetrack: <message>`` and exit with status 2.
+Examples::
+
+    cuetrack-import caliscope /data/caliscope/session cams=[0,1] out=runs/data/session_01
+    cuetrack-import caliscope /data/caliscope/session out=short max_frames=100 every=2
+
+Arguments are ``key=value`` pairs (parsed plainly: no config is composed). Errors print one line
+``cuetrack: <message>`` and exit with status 2.
 """
 
 from __future__ import annotations
@@ -104,10 +113,16 @@ def run(argv: Sequence[str]) -> str:
 
 @cli_entry
 def main(argv: Sequence[str] | None = None) -> int:
+    from cuetrack.cli.help import handle_info_flags
+
     args = list(sys.argv[1:] if argv is None else argv)
-    if not args or args[0] in ("-h", "--help", "help"):
-        print(__doc__.strip() if args else USAGE)
-        return 0 if args else 2
+    if args[:1] == ["help"]:
+        args = ["--help"]
+    if handle_info_flags(args, "cuetrack-import", __doc__ or ""):
+        return 0
+    if not args:
+        print(USAGE)
+        return 2
     try:
         print(run(args))
     except CuetrackError as exc:

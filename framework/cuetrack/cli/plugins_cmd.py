@@ -1,7 +1,13 @@
 """``cuetrack-plugins``: the installed plugins, their components and where each came from.
 
 Plugins that failed (to import, or in their register hook) are listed as ``FAILED`` with the
-reason; plugins disabled by ``CUETRACK_DISABLE_PLUGINS`` as ``disabled``.
+reason; plugins disabled by ``CUETRACK_DISABLE_PLUGINS`` as ``disabled``. ``kind=KIND`` (or
+``--kind KIND``) lists the components of one kind.
+
+Examples::
+
+    cuetrack-plugins
+    cuetrack-plugins kind=cue
 """
 
 from __future__ import annotations
@@ -15,12 +21,21 @@ from cuetrack.errors import CuetrackError
 
 @cli_entry
 def main(argv: list[str] | None = None) -> None:
-    parser = argparse.ArgumentParser(prog="cuetrack-plugins", description=__doc__)
+    from cuetrack.cli.help import clean_doc, key_values_as_flags, version_line
+
+    parser = argparse.ArgumentParser(
+        prog="cuetrack-plugins",
+        description=clean_doc(__doc__ or ""),
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
     parser.add_argument("--kind", help="only components of this kind (cue, tracker, ...)")
-    args = parser.parse_args(argv)
+    parser.add_argument("--version", action="version", version=version_line("cuetrack-plugins"))
     from cuetrack.plugin_host.host import DISABLE_ENV, default_host
 
     try:
+        args = parser.parse_args(
+            key_values_as_flags(sys.argv[1:] if argv is None else argv, parser)
+        )
         host = default_host()
     except CuetrackError as exc:
         print(f"cuetrack: {exc}", file=sys.stderr)

@@ -1,5 +1,11 @@
 """``cuetrack-render-video SEQUENCE TRACKS out=FILE.mp4``: the overlay video of a tracked sequence.
 
+Usage::
+
+    cuetrack-render-video SEQUENCE TRACKS out=FILE.mp4 [max_frames=N] [still=N] [overwrite=true] [progress=false]
+
+Examples::
+
     cuetrack-render-video runs/sim/walk runs/eval/.../tracks.csv out=walk.mp4
     cuetrack-render-video SEQUENCE TRACKS out=clip.mp4 max_frames=100 still=40 overwrite=true
 
@@ -45,9 +51,6 @@ def _bool(text: str, key: str) -> bool:
 
 
 def parse_args(argv: Sequence[str]) -> tuple[str, str, dict[str, str]]:
-    if any(a in ("-h", "--help") for a in argv):
-        print(__doc__.strip())
-        sys.exit(0)
     positional = [a for a in argv if "=" not in a]
     if len(positional) != 2:
         raise UsageError(
@@ -113,9 +116,13 @@ def run(argv: Sequence[str]) -> str:
 @cli_entry
 def main(argv: list[str] | None = None) -> None:
     from cuetrack.cli.common import fail
+    from cuetrack.cli.help import handle_info_flags
 
+    args = sys.argv[1:] if argv is None else list(argv)
+    if handle_info_flags(args, "cuetrack-render-video", __doc__ or ""):
+        return
     try:
-        print(run(sys.argv[1:] if argv is None else argv))
+        print(run(args))
     except CuetrackError as exc:
         fail(str(exc))
     except KeyboardInterrupt:

@@ -1,5 +1,11 @@
 """``cuetrack-report RUN_DIR``: results.csv, report.md and plots of a cuetrack-eval run folder.
 
+Usage::
+
+    cuetrack-report RUN_DIR [columns=KEY,KEY,...] [plots=true|false] [out=DIR]
+
+Examples::
+
     cuetrack-report runs/eval-multirun/2024-01-01_12-00-00
     cuetrack-report RUN_DIR columns=mean_error_cm,coverage,mota plots=false out=DIR
 
@@ -26,9 +32,6 @@ class UsageError(CuetrackError):
 
 def parse_args(argv: Sequence[str]) -> tuple[str, dict[str, str]]:
     positional = [a for a in argv if "=" not in a and not a.startswith("-")]
-    if any(a in ("-h", "--help") for a in argv):
-        print(__doc__.strip())
-        sys.exit(0)
     if len(positional) != 1:
         raise UsageError(f"expected one run folder, got {positional or 'none'}; {USAGE}")
     options: dict[str, str] = {}
@@ -81,9 +84,13 @@ def run(argv: Sequence[str]) -> str:
 @cli_entry
 def main(argv: list[str] | None = None) -> None:
     from cuetrack.cli.common import fail
+    from cuetrack.cli.help import handle_info_flags
 
+    args = sys.argv[1:] if argv is None else list(argv)
+    if handle_info_flags(args, "cuetrack-report", __doc__ or ""):
+        return
     try:
-        print(run(sys.argv[1:] if argv is None else argv))
+        print(run(args))
     except CuetrackError as exc:
         fail(str(exc))
 

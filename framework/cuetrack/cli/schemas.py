@@ -32,7 +32,7 @@ def store_command_schemas() -> None:
     """Store ``schema/<command>`` of track, eval, simulate and calibrate (idempotent)."""
     from cuetrack.calib.config import CalibrateConfig
     from cuetrack.evaluation.config import EvalConfig, store_eval_schema
-    from cuetrack.sim.schema import SimulateConfig
+    from cuetrack.sim.schema import SimulateCommandConfig
     from cuetrack.sim.schema import store_schemas as store_simulate_schemas
 
     cs = ConfigStore.instance()
@@ -41,7 +41,7 @@ def store_command_schemas() -> None:
     store_eval_schema(cs)
     for name, schema in (
         ("eval", EvalConfig),
-        ("simulate", SimulateConfig),
+        ("simulate", SimulateCommandConfig),
         ("calibrate", CalibrateConfig),
     ):
         cs.store(group="schema", name=name, node=with_plugins(schema))

@@ -1,13 +1,13 @@
 """``cuetrack-simulate``: render a synthetic stereo scenario into a sequence folder.
 
     cuetrack-simulate scenario=walk out=/data/walk
-    cuetrack-simulate scenario=occlusion seed=3 n_frames=60 width=320 height=240 out=small
+    cuetrack-simulate scenario=occlusion scene_seed=3 n_frames=60 width=320 height=240 out=small
     cuetrack-simulate scenario=lighting camera.baseline=0.3 noise.std=4 out=bright overwrite=true
-    cuetrack-simulate family=walk seed=10007 out=/data/walk_10007    # a scene family's scene
+    cuetrack-simulate family=walk scene_seed=10007 out=/data/walk_10007    # a scene family's scene
 
 Scenarios are ``conf/scenario/<name>.yaml`` (``cuetrack.sim.list_scenarios()``); add one there or
 in a ``--config-dir`` folder of your own. ``family=NAME`` renders scene ``seed`` of a scene
-family instead (``cuetrack.sim.families``): the seed draws every setting, so only ``n_frames``,
+family instead (``cuetrack.sim.families``): the scene seed draws every setting, so only ``n_frames``,
 ``width``/``height`` (same field of view), ``out``, ``overwrite`` and ``progress`` may be given.
 """
 
@@ -32,8 +32,10 @@ def simulate(cfg: Any) -> None:
     from cuetrack.sim.config import n_frames_of, to_simulate_config
     from cuetrack.sim.sequence import render_sequence
 
+    given = _command_line_keys()
+    cfg = with_scene_seed(cfg, given)
     if cfg.get("family") is not None:
-        config = family_scene(cfg, _command_line_keys())
+        config = family_scene(cfg, given)
     else:
         config = to_simulate_config(cfg)
     if config.out is None:
@@ -49,7 +51,41 @@ def simulate(cfg: Any) -> None:
 
 
 #: Keys a family scene takes from the command line (the seed draws everything else).
-FAMILY_KEYS = ("family", "seed", "n_frames", "width", "height", "out", "overwrite", "progress")
+FAMILY_KEYS = (
+    "family",
+    "scene_seed",
+    "seed",
+    "n_frames",
+    "width",
+    "height",
+    "out",
+    "overwrite",
+    "progress",
+)
+
+#: The deprecation line of ``seed=`` (the scene seed's older name in this command).
+SEED_DEPRECATED = (
+    "cuetrack: warning: seed= is deprecated in cuetrack-simulate; the scene's seed is "
+    "scene_seed= in every command (seed= is the tracker's in cuetrack-track and cuetrack-eval)"
+)
+
+
+def with_scene_seed(cfg: Any, given: list[str]) -> Any:
+    """``cfg`` with ``seed`` set to the scene seed (``scene_seed``, or the deprecated ``seed``)
+    and without ``scene_seed`` and ``plugins`` (the simulator's own config has neither)."""
+    import sys
+
+    from omegaconf import OmegaConf
+
+    if "seed" in given:
+        print(SEED_DEPRECATED, file=sys.stderr)
+    data = OmegaConf.to_container(cfg, resolve=False)
+    assert isinstance(data, dict)
+    scene_seed = data.pop("scene_seed", None)
+    data.pop("plugins", None)
+    if scene_seed is not None:
+        data["seed"] = scene_seed
+    return OmegaConf.create(data)
 
 
 def _command_line_keys() -> list[str]:
@@ -81,7 +117,7 @@ def family_scene(cfg: Any, given: list[str]) -> Any:
         )
     config = family_config(
         str(cfg.family),
-        int(cfg.seed),
+        int(cfg.seed),  # the scene seed (with_scene_seed)
         n_frames=None if cfg.n_frames is None else int(cfg.n_frames),
         width=int(cfg.width) if "width" in given else None,
         height=int(cfg.height) if "height" in given else None,

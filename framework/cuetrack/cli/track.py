@@ -1,9 +1,17 @@
 """``cuetrack-track``: track one sequence (or the built-in default scene) and write tracks.csv.
 
-cuetrack-track                                   # built-in scene, default tracker
-cuetrack-track sequence=PATH tracker=triangulation_kalman output=tracks.csv
-cuetrack-track 'tracker.cues=[skin,body]' tracker.n_particles=1000
-cuetrack-track source=cameras source.devices=[0,1] source.calibration=calibration.yml record=DIR
+Reads a sequence folder (``sequence=PATH``), the built-in simulated scene (``scenario=NAME``,
+rendered once and cached) or live cameras (``source=cameras``); prints the error against the
+ground truth where the sequence has one.
+
+Examples::
+
+    cuetrack-track                                   # built-in scene, default tracker
+    cuetrack-track scenario=occlusion scene_seed=3 seed=1   # another scene; the tracker's seed
+    cuetrack-track sequence=PATH tracker=triangulation_kalman output=tracks.csv
+    cuetrack-track 'tracker.cues=[skin,body]' tracker.n_particles=1000
+    cuetrack-track source=cameras source.devices=[0,1] source.calibration=calibration.yml record=DIR
+    cuetrack-track viewer=rerun viewer.save=run.rrd  # a Rerun recording of the run
 """
 
 from __future__ import annotations
@@ -66,10 +74,27 @@ def _open_unrecorded_source(cfg: Any) -> Any:
         return SequenceFolder(resolve_path(cfg.sequence))
     from cuetrack.sim import ensure_sequence
 
-    path = ensure_sequence(cfg.scenario, seed=int(cfg.seed), n_frames=cfg.n_frames)
+    if _given_on_command_line("seed") and not _given_on_command_line("scene_seed"):
+        print(
+            f"cuetrack: note: seed={cfg.seed} seeds the tracker; the scene's seed is "
+            f"scene_seed={cfg.scene_seed} (the same names in every command)",
+            file=sys.stderr,
+        )
+    path = ensure_sequence(cfg.scenario, seed=int(cfg.scene_seed), n_frames=cfg.n_frames)
     name = cfg.scenario.get("name", "scenario") if cfg.scenario is not None else "walk"
-    print(f"cuetrack: built-in scene '{name}' (seed {cfg.seed}) at {path}", file=sys.stderr)
+    print(
+        f"cuetrack: built-in scene '{name}' (scene seed {cfg.scene_seed}) at {path}",
+        file=sys.stderr,
+    )
     return SequenceFolder(path)
+
+
+def _given_on_command_line(key: str) -> bool:
+    from hydra.core.hydra_config import HydraConfig
+
+    if not HydraConfig.initialized():
+        return False
+    return any(o.lstrip("+~").partition("=")[0] == key for o in HydraConfig.get().overrides.task)
 
 
 def input_paths(source: Any) -> list[Path]:

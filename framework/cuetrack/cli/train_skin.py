@@ -1,7 +1,12 @@
 """``cuetrack-train-skin``: train a hue-saturation skin model (Eq. 15) and save it as ``.npz``.
 
-    cuetrack-train-skin --uci Skin_NonSkin.txt --out skin.npz [--bins-h 30 --bins-s 32]
-    cuetrack-train-skin --images DIR --masks DIR --out skin.npz
+Every option is ``key=value`` like the other commands' (``out=skin.npz``, ``bins_h=30``,
+``overwrite=true``) or the flag of the same name (``--out skin.npz``, ``--bins-h 30``).
+
+Examples::
+
+    cuetrack-train-skin uci=Skin_NonSkin.txt out=skin.npz [bins_h=30 bins_s=32]
+    cuetrack-train-skin images=DIR masks=DIR out=skin.npz
     cuetrack-train-skin --uci Skin_NonSkin.txt --out skin.npz --overwrite   # replace skin.npz
 
 Masks have the same file stem as their image (any format ``cv2.imread`` reads); white (> 127) is
@@ -27,9 +32,14 @@ IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff", ".ppm", ".pg
 
 
 def build_parser() -> argparse.ArgumentParser:
+    from cuetrack.cli.help import clean_doc, version_line
+
     parser = argparse.ArgumentParser(
-        prog="cuetrack-train-skin", description="Train a hue-saturation skin colour model (.npz)."
+        prog="cuetrack-train-skin",
+        description=clean_doc(__doc__ or ""),
+        formatter_class=argparse.RawDescriptionHelpFormatter,
     )
+    parser.add_argument("--version", action="version", version=version_line("cuetrack-train-skin"))
     source = parser.add_argument_group("training data (either --uci or --images with --masks)")
     source.add_argument(
         "--uci", type=Path, help="UCI Skin Segmentation file: lines 'B G R label', 1 = skin"
@@ -182,8 +192,13 @@ def run(args: argparse.Namespace) -> str:
 
 @cli_entry
 def main(argv: Sequence[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
+    from cuetrack.cli.help import key_values_as_flags
+
+    parser = build_parser()
     try:
+        args = parser.parse_args(
+            key_values_as_flags(sys.argv[1:] if argv is None else argv, parser)
+        )
         print(run(args))
     except CuetrackError as exc:
         print(f"cuetrack: {exc}", file=sys.stderr)

@@ -17,10 +17,12 @@ import argparse
 import contextlib
 import io
 import os
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterator, Sequence
 from typing import Any
 
 from cuetrack.config.build import BuildContext, build_tracker
+from cuetrack.config.given_keys import check_given_keys
+from cuetrack.config.renamed import check_renamed_keys, renamed_hint
 from cuetrack.errors import CuetrackError, hydra_error_line
 from cuetrack.interfaces import Tracker
 
@@ -204,7 +206,6 @@ def validate_command_line(
     ``--config-name``. ``task`` is the task function (Hydra resolves a relative
     ``--config-path`` from its module).
     """
-    from hydra import compose
     from hydra.errors import HydraException
     from omegaconf.errors import OmegaConfBaseException
 
@@ -227,18 +228,88 @@ def validate_command_line(
         raise CuetrackError(
             f"command line: {hydra_error_line(exc)}{quoting_hint(overrides)}"
         ) from None
+    check_renamed_keys(overrides)
     with command_line_hydra(args, task):
         try:
             _check_hydra_groups(hydra_overrides)
         except (HydraException, OmegaConfBaseException) as exc:
             raise CuetrackError(f"command line: {hydra_error_line(exc)}") from None
+        composed = []
         for job in jobs:
-            try:
-                cfg = compose(config_name=config_name, overrides=job)
-                check_config(cfg)
-                _check_plugins_disable(cfg, disabled_plugins(job))
-            except (HydraException, OmegaConfBaseException) as exc:
-                raise CuetrackError(f"config: {hydra_error_line(exc)}{quoting_hint(job)}") from None
+            cfg = _compose_job(config_name, job)
+            _check_plugins_disable(cfg, disabled_plugins(job))
+            composed.append((cfg, job))
+        check_given_keys(composed)
+
+
+def _compose_job(config_name: str, overrides: list[str]) -> Any:
+    """``compose`` (Hydra initialised) plus the registry checks; one-line CuetrackError."""
+    from hydra import compose
+    from hydra.errors import HydraException
+    from omegaconf.errors import OmegaConfBaseException
+
+    try:
+        cfg = compose(config_name=config_name, overrides=overrides)
+        check_config(cfg)
+    except (HydraException, OmegaConfBaseException) as exc:
+        line = hydra_error_line(exc)
+        hint = renamed_hint(line) or live_source_hint(line, overrides) or quoting_hint(overrides)
+        raise CuetrackError(f"config: {line}{hint}") from None
+    return cfg
+
+
+def compose_config(config_name: str, overrides: Sequence[str] = ()) -> Any:
+    """The config of command ``config_name`` (``track``, ``eval``...) composed from ``overrides``
+    with the checks of its command line: renamed keys, types, registry names, unused keys.
+
+    Plugins' schemas must be stored first (:func:`cuetrack.config.store.store_schemas`).
+
+    Parameters
+    ----------
+    config_name : str
+        The command's primary config (``conf/<config_name>.yaml``).
+    overrides : sequence of str
+        ``key=value`` overrides as on the command line (no ``-m`` sweep, no flags).
+
+    Returns
+    -------
+    DictConfig
+
+    Raises
+    ------
+    ConfigError
+        One line naming the key or value at fault.
+    """
+    from cuetrack.errors import ConfigError
+
+    job = [str(o) for o in overrides]
+    flags = [o for o in job if o.startswith("-")]
+    if flags:
+        raise ConfigError(f"{flags[0]}: flags are for the command line; give key=value overrides")
+    try:
+        check_renamed_keys(job)
+        with command_line_hydra(job):
+            cfg = _compose_job(config_name, job)
+        check_given_keys([(cfg, job)])
+    except ConfigError:
+        raise
+    except CuetrackError as exc:
+        raise ConfigError(str(exc)) from None
+    return cfg
+
+
+def live_source_hint(line: str, overrides: Sequence[str]) -> str:
+    """A hint for a ``source.*`` key refused because the source is not ``cameras``."""
+    if "source=cameras" in overrides or "'source." not in line and "source." not in line:
+        return ""
+    keys = [o.partition("=")[0].lstrip("+~") for o in overrides]
+    live = [k for k in keys if k.startswith("source.")]
+    if not live:
+        return ""
+    return (
+        f"; {live[0]} is an option of live cameras (source=cameras), but the source is a "
+        f"sequence (sequence=PATH or the built-in scene): add source=cameras or drop {live[0]}"
+    )
 
 
 @contextlib.contextmanager
@@ -309,14 +380,15 @@ def quoting_hint(overrides: list[str]) -> str:
 
 
 def check_config(cfg: Any) -> None:
-    """Registry-level checks that Hydra cannot do: the named components exist; the seed is one
-    numpy accepts."""
+    """Registry-level checks that Hydra cannot do: the named components exist; the seeds are
+    ones numpy accepts."""
     from cuetrack.errors import ConfigError
     from cuetrack.plugin_host.host import default_host
 
-    seed = cfg.get("seed") if hasattr(cfg, "get") else None
-    if isinstance(seed, int) and not isinstance(seed, bool) and seed < 0:
-        raise ConfigError(f"seed={seed}: must be a non-negative integer (0, 1, 2, ...)")
+    for key in ("seed", "scene_seed"):
+        seed = cfg.get(key) if hasattr(cfg, "get") else None
+        if isinstance(seed, int) and not isinstance(seed, bool) and seed < 0:
+            raise ConfigError(f"{key}={seed}: must be a non-negative integer (0, 1, 2, ...)")
 
     registry = default_host().registry
     tracker = cfg.get("tracker") if hasattr(cfg, "get") else None

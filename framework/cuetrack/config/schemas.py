@@ -48,8 +48,12 @@ class TrackConfig:
         Where tracks.csv goes; None: ``tracks.csv`` in the run folder.
     overwrite : bool
         Allow replacing an existing output file.
+    scene_seed : int
+        Seed of the built-in simulated scene (its noise, jitter, textures); the same name in
+        every command. Not for a sequence folder.
     seed : int
-        The one seed every random stream derives from.
+        The tracker's seed (every random stream of the tracker derives from it); the same name
+        in every command.
     progress : bool
         Show a progress bar (only on a terminal).
     max_frames : int or None
@@ -75,6 +79,7 @@ class TrackConfig:
     n_frames: Any = None
     output: Any = None
     overwrite: bool = False
+    scene_seed: int = 0
     seed: int = 0
     progress: bool = True
     max_frames: Any = None

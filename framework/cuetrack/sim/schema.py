@@ -461,8 +461,25 @@ class SimulateConfig:
     progress: bool = True
 
 
+@dataclass
+class SimulateCommandConfig(SimulateConfig):
+    """``cuetrack-simulate``'s command line: :class:`SimulateConfig` and the scene seed's name.
+
+    Attributes
+    ----------
+    seed : int
+        The scene seed's older name in this command (deprecated: give ``scene_seed``).
+    scene_seed : int or None
+        The scene's seed, by the name every command gives it (``cuetrack-track``,
+        ``cuetrack-eval``); None: ``seed``. ``seed`` is its older name here, still accepted with
+        a deprecation warning.
+    """
+
+    scene_seed: Optional[int] = None
+
+
 def store_schemas() -> None:
     """Store ``schema/simulate`` and ``schema/scenario`` in Hydra's ConfigStore. Idempotent."""
     cs = ConfigStore.instance()
-    cs.store(group="schema", name="simulate", node=SimulateConfig)
+    cs.store(group="schema", name="simulate", node=SimulateCommandConfig)
     cs.store(group="schema", name="scenario", node=ScenarioConfig)
