@@ -54,6 +54,8 @@ def open_sequence(
     *,
     scene_seed: int = 0,
     n_frames: int | None = None,
+    width: int | None = None,
+    height: int | None = None,
 ) -> SequenceFolder:
     """A sequence to track: a sequence folder, or a simulated scene rendered once (cached).
 
@@ -68,6 +70,9 @@ def open_sequence(
         Seed of a simulated scene (the command lines' ``scene_seed``); not for a folder.
     n_frames : int, optional
         Frames of a simulated scene (None: the scenario's own length); not for a folder.
+    width, height : int, optional
+        Image size of a simulated scene in pixels (None: the simulator's 640 x 480; the field
+        of view stays the same); not for a folder.
 
     Returns
     -------
@@ -92,8 +97,9 @@ def open_sequence(
     if not text:
         raise ConfigError("open_sequence: give a sequence folder, sim:NAME or family:NAME")
     simulated = text.startswith(SIMULATED_PREFIXES)
-    if not simulated and (scene_seed != 0 or n_frames is not None):
-        given = "scene_seed" if scene_seed != 0 else "n_frames"
+    settings = {"width": width, "height": height}
+    if not simulated and (scene_seed != 0 or n_frames is not None or width or height):
+        given = "scene_seed" if scene_seed != 0 else "n_frames" if n_frames else "width/height"
         raise ConfigError(
             f"open_sequence('{text}'): {given} applies to simulated scenes (sim:NAME, "
             f"family:NAME), not to a folder"
@@ -101,7 +107,12 @@ def open_sequence(
     if isinstance(scene_seed, bool) or not isinstance(scene_seed, int) or scene_seed < 0:
         raise ConfigError(f"scene_seed={scene_seed!r}: must be a non-negative integer")
     cfg = OmegaConf.create(
-        {"sequence": text, "scene_seed": scene_seed, "n_frames": n_frames, "scene": {}}
+        {
+            "sequence": text,
+            "scene_seed": scene_seed,
+            "n_frames": n_frames,
+            "scene": {k: v for k, v in settings.items() if v is not None},
+        }
     )
     sequence: SequenceFolder = open_spec(sequence_spec(cfg))
     return sequence
