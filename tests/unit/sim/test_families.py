@@ -209,7 +209,7 @@ def test_family_command_line(tmp_path):
         [
             str(BIN / "cuetrack-simulate"),
             "family=walk",
-            "seed=3",
+            "scene_seed=3",
             "n_frames=3",
             "width=80",
             "height=60",
@@ -227,7 +227,7 @@ def test_family_command_line(tmp_path):
     assert header == VISIBILITY_HEADER and "face_width_left" in header
     assert "family walk, scene seed 3 (dev split)" in (out / "sequence.yml").read_text()
     bad = subprocess.run(
-        [str(BIN / "cuetrack-simulate"), "family=walk", "seed=5000", f"out={tmp_path / 'x'}"],
+        [str(BIN / "cuetrack-simulate"), "family=walk", "scene_seed=5000", f"out={tmp_path / 'x'}"],
         capture_output=True,
         text=True,
         cwd=tmp_path,
@@ -236,7 +236,7 @@ def test_family_command_line(tmp_path):
     lines = bad.stderr.strip().splitlines()
     assert len(lines) == 1 and "development seeds are 0-999" in lines[0], bad.stderr
     drawn = subprocess.run(
-        [str(BIN / "cuetrack-simulate"), "family=walk", "seed=3", "fps=30"],
+        [str(BIN / "cuetrack-simulate"), "family=walk", "scene_seed=3", "fps=30"],
         capture_output=True,
         text=True,
         cwd=tmp_path,
