@@ -149,7 +149,10 @@ def small(command: str) -> str:
     name = Path(tokens[first]).name if first < len(tokens) else ""
     if name not in SMALL or "--help" in tokens or any(t.startswith("--cfg") for t in tokens):
         return command
-    return shlex.join([*tokens, *SMALL[name]])
+    extra = SMALL[name]
+    if "source=cameras" in tokens:  # no scene to shrink: n_frames would be refused as unused
+        extra = [e for e in extra if not e.startswith("n_frames=")]
+    return shlex.join([*tokens, *extra])
 
 
 def output_matches(expected: list[str], actual: str) -> str | None:

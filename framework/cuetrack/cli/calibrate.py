@@ -1,6 +1,8 @@
 """``cuetrack-calibrate``: stereo calibration from chessboard or ChArUco views, written as
 calibration.yml.
 
+Examples::
+
     cuetrack-calibrate left='DIR/left*.jpg' right='DIR/right*.jpg' \\
         board.columns=9 board.rows=6 board.square=0.025 output=calibration.yml
     cuetrack-calibrate left=left.mp4 right=right.mp4 every=10 board.columns=9 board.rows=6 \\

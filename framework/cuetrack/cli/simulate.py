@@ -1,5 +1,10 @@
 """``cuetrack-simulate``: render a synthetic stereo scenario into a sequence folder.
 
+Writes the images of both cameras, calibration.yml, timestamps.csv and the exact ground truth
+(groundtruth.csv, visibility.csv); ``scene_seed`` draws the scene's noise, jitter and textures.
+
+Examples::
+
     cuetrack-simulate scenario=walk out=/data/walk
     cuetrack-simulate scenario=occlusion scene_seed=3 n_frames=60 width=320 height=240 out=small
     cuetrack-simulate scenario=lighting camera.baseline=0.3 noise.std=4 out=bright overwrite=true

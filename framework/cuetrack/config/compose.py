@@ -300,7 +300,7 @@ def compose_config(config_name: str, overrides: Sequence[str] = ()) -> Any:
 
 def live_source_hint(line: str, overrides: Sequence[str]) -> str:
     """A hint for a ``source.*`` key refused because the source is not ``cameras``."""
-    if "source=cameras" in overrides or "'source." not in line and "source." not in line:
+    if "source=cameras" in overrides or "source." not in line:
         return ""
     keys = [o.partition("=")[0].lstrip("+~") for o in overrides]
     live = [k for k in keys if k.startswith("source.")]

@@ -72,6 +72,14 @@ def unused_keys(cfg: Any, overrides: Sequence[str]) -> dict[str, str]:
                 f"{given['scene_seed']}: sequence={sequence} is a folder, not a simulated scene; "
                 f"scene_seed applies to scenarios only (seed= seeds the tracker)"
             )
+    source = _node(cfg, "source")
+    if hasattr(source, "get") and source.get("kind") == "cameras":
+        for key in given:
+            if key in ("sequence", "scene_seed", "n_frames") or key.split(".")[0] == "scenario":
+                reasons[key] = (
+                    f"{given[key]}: source=cameras tracks live cameras (source.devices); "
+                    f"{key} is for a sequence folder or the built-in scene; drop one"
+                )
     if "seed" in given and "scene_seed" in given and "tracker" not in cfg:
         # cuetrack-simulate: seed is the scene seed's deprecated name there
         reasons["seed"] = (

@@ -38,11 +38,12 @@ def test_help_describes_the_command_with_examples(tmp_path, name):
     assert proc.returncode == 0, proc.stderr
     text = proc.stdout
     assert proc.stderr == "", proc.stderr
-    # what it does: the command names itself with a description on the same line
-    assert any(
-        line.startswith(f"{name}: ") and len(line) > len(name) + 20 for line in text.splitlines()
-    ), text
-    examples = [ln for ln in text.splitlines() if ln.strip().startswith(f"{name} ")]
+    lines = text.splitlines()
+    # what it does: the command's name, a colon and a description on one line
+    assert any(ln.startswith(name) and len(ln.partition(": ")[2]) > 20 for ln in lines), text
+    heading = next((i for i, ln in enumerate(lines) if ln.startswith("Examples")), None)
+    assert heading is not None, f"{name} --help has no Examples:\n{text}"
+    examples = [ln for ln in lines[heading:] if ln.strip().split(" ")[0] == name]
     assert len(examples) >= 2, f"{name} --help shows fewer than two examples:\n{text}"
     assert "--version" in text
     assert "powered by Hydra" not in text and "schema/" not in text, text

@@ -83,6 +83,12 @@ def test_simulate_refuses_both_seed_names(host):
     validate_command_line("simulate", ["scene_seed=2"])
 
 
+def test_scene_or_sequence_keys_with_live_cameras_are_refused(host, tmp_path):
+    for key in (f"sequence={tmp_path}", "scenario=occlusion", "scene_seed=2", "n_frames=5"):
+        with pytest.raises(CuetrackError, match="source=cameras tracks live cameras"):
+            validate_command_line("track", ["source=cameras", key])
+
+
 def test_a_live_camera_option_without_the_camera_source_says_so(host):
     with pytest.raises(CuetrackError, match=r"source.devices is an option of live cameras"):
         validate_command_line("track", ["source.devices=[0,1]"])
