@@ -165,7 +165,9 @@ def prepare_sweep(
     from omegaconf import OmegaConf
     from omegaconf.errors import OmegaConfBaseException
 
-    from cuetrack.config.compose import command_line_hydra
+    from cuetrack.config.compose import command_line_hydra, user_overrides
+    from cuetrack.config.given_keys import check_given_keys
+    from cuetrack.config.renamed import check_renamed_keys, renamed_hint
     from cuetrack.evaluation.job import skip_message
     from cuetrack.evaluation.sources import (
         SequenceSpec,
@@ -176,11 +178,13 @@ def prepare_sweep(
     from cuetrack.plugin_host.host import default_host
 
     check_launcher(argv)
+    check_renamed_keys(user_overrides(list(argv))[0])
     registry = default_host().registry
     plan = SweepPlan(jobs=sweep_jobs(config_name, argv))
     specs: dict[Any, SequenceSpec] = {}
     # one job per distinct tracker config: its config, its sequence's key, its overrides
     trackers: dict[str, tuple[Any, str, str]] = {}
+    composed: list[tuple[Any, list[str]]] = []
     with command_line_hydra(list(argv)):  # the search path Hydra will use (--config-dir)
         for job in plan.jobs:
             where = " ".join(job) or "(no overrides)"
@@ -190,12 +194,15 @@ def prepare_sweep(
                 spec = sequence_spec(cfg)
                 tracker_key = OmegaConf.to_yaml(cfg.tracker, resolve=True)
             except (HydraException, OmegaConfBaseException) as exc:
-                raise CuetrackError(f"config: {hydra_error_line(exc)} [job: {where}]") from None
+                line = hydra_error_line(exc)
+                raise CuetrackError(f"config: {line}{renamed_hint(line)} [job: {where}]") from None
             except CuetrackError as exc:
                 raise type(exc)(f"{exc} [job: {where}]") from None
+            composed.append((cfg, list(job)))
             key = repr((spec.folder, spec.scenario, spec.scene_seed, spec.n_frames, spec.overrides))
             specs.setdefault(key, spec)
             trackers.setdefault(tracker_key, (cfg, key, where))
+    check_given_keys(composed)  # before any scene is rendered
 
     for spec in specs.values():
         if spec.is_simulated:

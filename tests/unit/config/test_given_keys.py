@@ -126,3 +126,12 @@ def test_a_conflict_is_one_line_and_exit_2(tmp_path):
     assert proc.returncode == 2, proc.stderr
     assert proc.stderr.count("\n") == 1 and proc.stderr.startswith("cuetrack: ")
     assert "Traceback" not in proc.stderr
+
+
+def test_the_eval_sweep_plan_refuses_before_rendering_anything(host):
+    from cuetrack.evaluation.sweep import prepare_sweep
+
+    with pytest.raises(CuetrackError, match="both given"):
+        prepare_sweep("eval", ["sequence=sim:walk", "scenario=occlusion"], render=False)
+    with pytest.raises(CuetrackError, match="tracker.refine_cues was renamed"):
+        prepare_sweep("eval", ["-m", "tracker.refine_cues=[],[outline]"], render=False)
