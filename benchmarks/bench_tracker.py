@@ -165,7 +165,7 @@ class TruthInitialiser:
 def started_tracker(host, source, frames, n_particles):
     """A tracker started on the first frame (:class:`TruthInitialiser`); the rest of the frames."""
     tracker = build_tracker(host, source, n_particles)
-    tracker.initialiser = TruthInitialiser(source)
+    tracker.initiator.initialiser = TruthInitialiser(source)
     for k, frame in enumerate(frames):
         tracker.step(fresh(frame))
         if tracker.states is not None:
@@ -270,7 +270,7 @@ def bench_detection(host, source, frames, repeats: int) -> dict:
     for frame in frames[:repeats]:
         f = fresh(frame)
         t0 = time.process_time()
-        init = tracker.initialiser.initialise(f, 400, rng)
+        init = tracker.initiator.initialiser.initialise(f, 400, rng)
         times.append(time.process_time() - t0)
         found += init is not None
     return {"ms_detect": 1000 * statistics.median(times), "found": f"{found}/{len(times)}"}
@@ -284,7 +284,7 @@ def rss_mb() -> float:
 def bench_memory(host, source, frames, n_particles: int, n_steps: int, window: int = 200) -> dict:
     """RSS along ``n_steps`` frames cycled from ``frames``, and tracemalloc peaks early and late."""
     tracker = build_tracker(host, source, n_particles)
-    tracker.initialiser = TruthInitialiser(source)
+    tracker.initiator.initialiser = TruthInitialiser(source)
     dt = float(np.median(np.diff([f.timestamp for f in frames]))) if len(frames) > 1 else 1 / 15
     samples, peaks = [], {}
     t0 = time.process_time()

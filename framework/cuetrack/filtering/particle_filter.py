@@ -112,6 +112,8 @@ class ParticleFilterTracker:
         self.states: np.ndarray | None = None
         self.log_weights: np.ndarray | None = None
         self._last_time = 0.0
+        self._adaptive_key: tuple[int, ...] | None = None  # the cues _adaptive was found among
+        self._adaptive: list[AdaptiveCue] = []
         self.reset()
 
     def reset(self) -> None:
@@ -307,9 +309,18 @@ class ParticleFilterTracker:
             self.states, self.log_weights = resampled
         return estimate
 
+    def _adaptive_cues(self) -> list[AdaptiveCue]:
+        """The main cues that adapt their targets, found once per list of cues (an isinstance
+        check against a runtime-checkable protocol costs tens of microseconds per cue)."""
+        key = tuple(map(id, self.cues))
+        if self._adaptive_key != key:
+            self._adaptive_key = key
+            self._adaptive = [cue for cue in self.cues if isinstance(cue, AdaptiveCue)]
+        return self._adaptive
+
     def _end_step(self, frame: Frame, mean: np.ndarray, estimate: Estimate) -> None:
         """Let the adaptive cues update their targets from the estimate (``N = 1`` views)."""
-        adaptive = [cue for cue in self.cues if isinstance(cue, AdaptiveCue)]
+        adaptive = self._adaptive_cues()
         if adaptive:
             est_views = self.core.project(mean[None, :], frame)
             for cue in adaptive:

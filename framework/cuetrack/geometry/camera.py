@@ -8,6 +8,8 @@ from functools import cached_property
 import cv2
 import numpy as np
 
+from cuetrack.vision import kernels
+
 # Points closer than this to the camera plane count as behind it: their projection is unstable.
 MIN_DEPTH = 1e-3
 
@@ -96,6 +98,12 @@ class Camera:
             ``z > MIN_DEPTH`` (False for NaN).
         """
         points_cam = np.asarray(points_cam, dtype=np.float64).reshape(-1, 3)
+        if not self._tilted:  # the compiled loop when numba is there: the same numbers
+            compiled = kernels.project_points(
+                points_cam, self.K, self._k14, MIN_DEPTH, self.max_radius
+            )
+            if compiled is not None:
+                return compiled
         in_front = points_cam[:, 2] > MIN_DEPTH
         ok = in_front & np.isfinite(points_cam).all(axis=1)
         if np.isfinite(self.max_radius):
@@ -108,6 +116,18 @@ class Camera:
         if np.any(ok):
             uv[ok] = self._project_in_front(points_cam[ok])
         return uv, in_front
+
+    @cached_property
+    def _tilted(self) -> bool:
+        """A tilted-sensor model (OpenCV's own code projects it)."""
+        return bool(self.D.size > 12 and np.any(self.D[12:14]))
+
+    @cached_property
+    def _k14(self) -> np.ndarray:
+        """The distortion coefficients zero-padded to OpenCV's 14."""
+        k = np.zeros(14)
+        k[: min(self.D.size, 14)] = self.D[:14]
+        return k
 
     def _project_in_front(self, pts: np.ndarray) -> np.ndarray:
         """Pixels ``(M, 2)`` of points ``(M, 3)`` in front of the camera, inside the lens model's range."""

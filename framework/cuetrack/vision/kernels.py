@@ -352,3 +352,83 @@ def disk_table_mean(
     key = (np.take(channels, at).astype(np.intp) << 8) | np.take(channels, at + 1)
     values = np.take(table, key).astype(np.float64)
     return np.where(inside, values, 0.0).sum(axis=1) / np.maximum(n_inside, 1)
+
+
+# -- geometry: the pinhole + distortion projection of camera points ------------------------------
+
+
+def _project_points_py(pc, k, fx, fy, cx, cy, min_depth, max_radius, uv, in_front):
+    n = pc.shape[0]
+    check_radius = max_radius < np.inf
+    for i in range(n):
+        px, py, pz = pc[i, 0], pc[i, 1], pc[i, 2]
+        front = pz > min_depth
+        in_front[i] = front
+        ok = front and math.isfinite(px) and math.isfinite(py) and math.isfinite(pz)
+        if ok and check_radius:
+            ok = math.hypot(px / pz, py / pz) <= max_radius
+        if not ok:
+            uv[i, 0] = np.nan
+            uv[i, 1] = np.nan
+            continue
+        # Camera._distort's operations in its order (so both give the same bits).
+        z = 1.0 / pz
+        x = px * z
+        y = py * z
+        r2 = x * x + y * y
+        r4 = r2 * r2
+        r6 = r4 * r2
+        a1 = 2 * x * y
+        a2 = r2 + 2 * x * x
+        a3 = r2 + 2 * y * y
+        cdist = 1 + k[0] * r2 + k[1] * r4 + k[4] * r6
+        icdist2 = 1.0 / (1 + k[5] * r2 + k[6] * r4 + k[7] * r6)
+        xd = x * cdist * icdist2 + k[2] * a1 + k[3] * a2 + k[8] * r2 + k[9] * r4
+        yd = y * cdist * icdist2 + k[2] * a3 + k[3] * a1 + k[10] * r2 + k[11] * r4
+        uv[i, 0] = xd * fx + cx
+        uv[i, 1] = yd * fy + cy
+
+
+_project_points_nb = compile_loop(_project_points_py)
+
+
+def project_points(
+    points_cam: np.ndarray, K: np.ndarray, k: np.ndarray, min_depth: float, max_radius: float
+) -> tuple[np.ndarray, np.ndarray] | None:
+    """Pixels of camera points by the compiled loop, or None without it (the caller's numpy runs).
+
+    The same numbers as :meth:`cuetrack.geometry.camera.Camera.project` for a camera without
+    sensor tilt, in one pass instead of twenty whole-array operations.
+
+    Parameters
+    ----------
+    points_cam : (N, 3) float64
+        Points in camera coordinates.
+    K : (3, 3) float64 intrinsics (the skew is ignored, as OpenCV does)
+    k : (14,) float64 distortion coefficients in OpenCV's order, zero-padded
+    min_depth, max_radius : see :class:`~cuetrack.geometry.camera.Camera`
+
+    Returns
+    -------
+    uv : (N, 2) float64, NaN where not projected
+    in_front : (N,) bool
+    """
+    if not enabled():
+        return None
+    pc = np.ascontiguousarray(points_cam, dtype=np.float64)
+    n = pc.shape[0]
+    uv = np.empty((n, 2), np.float64)
+    in_front = np.empty(n, np.bool_)
+    _project_points_nb(
+        pc,
+        k,
+        float(K[0, 0]),
+        float(K[1, 1]),
+        float(K[0, 2]),
+        float(K[1, 2]),
+        float(min_depth),
+        float(max_radius),
+        uv,
+        in_front,
+    )
+    return uv, in_front

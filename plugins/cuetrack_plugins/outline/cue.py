@@ -169,7 +169,6 @@ class HeadOutlineCue:
         NaN where the camera cannot see the particle or fewer than ``min_valid`` of its outline
         points fall inside the image.
         """
-        image = frame.images[cam]
         down = self.image_down(views, cam)
         # The farthest an outline point lies from its centre (|down| is the projected radius).
         reach = views.radii[cam] * (self.params.width * max(self.params.aspect, 1.0))
@@ -180,11 +179,9 @@ class HeadOutlineCue:
         # The rectangle every outline point lies in (+1: bilinear reads the next pixel too).
         lo = np.floor(np.min(uv0[ok] - reach[ok, None], axis=0)).astype(int)
         hi = np.ceil(np.max(uv0[ok] + reach[ok, None], axis=0)).astype(int) + 2
-        gradient = frame.cache.get(
-            ("outline_gradient", cam, self.params.blur_sigma_px),
-            lambda: GradientCache(image, self.params.blur_sigma_px),  # type: ignore[arg-type]
+        gx, gy, origin = self._gradient(frame, cam).covering(
+            int(lo[1]), int(hi[1]), int(lo[0]), int(hi[0])
         )
-        gx, gy, origin = gradient.covering(int(lo[1]), int(hi[1]), int(lo[0]), int(hi[0]))
         sums = kernels.outline_sums(uv0, down, self.points, self.normals, gx, gy, origin)
         aligned, magnitude, count = sums[:, 0], sums[:, 1], sums[:, 2]
         score = aligned / np.maximum(magnitude + self.params.gradient_floor * count, 1e-12)
@@ -198,11 +195,59 @@ class HeadOutlineCue:
             if image is None or not np.any(views.visible[cam]):
                 total += self.unseen_log_lik
                 continue
+            if kernels.enabled():
+                self._add_compiled(total, frame, cam, views)
+                continue
             score = self.scores(frame, cam, views)
             total += np.where(
                 np.isfinite(score), self.params.sharpness * (score - 1.0), self.unseen_log_lik
             )
         return total
+
+    def _gradient(self, frame: Frame, cam: int) -> GradientCache:
+        """The camera's :class:`GradientCache` of this frame (shared by the layers of a step)."""
+        image = frame.images[cam]
+        return frame.cache.get(
+            ("outline_gradient", cam, self.params.blur_sigma_px),
+            lambda: GradientCache(image, self.params.blur_sigma_px),  # type: ignore[arg-type]
+        )
+
+    def _add_compiled(
+        self, total: np.ndarray, frame: Frame, cam: int, views: ParticleViews
+    ) -> None:
+        """:meth:`scores` and the log likelihood of camera ``cam`` added to ``total`` ``(N,)``,
+        by two compiled loops instead of some forty array operations (the same numbers)."""
+        p = self.params
+        down, uv0, ok, box = kernels.outline_prepare(
+            self.rig.to_camera(views.states[:, POSITION], cam),
+            self.rig.R[cam] @ self.down,
+            views.radii[cam],
+            views.centres[cam],
+            views.visible[cam],
+            p.width * max(p.aspect, 1.0),
+        )
+        if not box[0] < np.inf:  # no particle is scored in this camera
+            total += self.unseen_log_lik
+            return
+        lo = np.floor(box[:2]).astype(int)
+        hi = np.ceil(box[2:]).astype(int) + 2
+        gx, gy, origin = self._gradient(frame, cam).covering(
+            int(lo[1]), int(hi[1]), int(lo[0]), int(hi[0])
+        )
+        kernels.add_outline_log_lik(
+            total,
+            uv0,
+            down,
+            self.points,
+            self.normals,
+            gx,
+            gy,
+            origin,
+            p.gradient_floor,
+            p.min_valid * self.points.shape[0],
+            p.sharpness,
+            self.unseen_log_lik,
+        )
 
 
 def validate(params: OutlineCueParams) -> None:

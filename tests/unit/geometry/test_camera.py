@@ -10,6 +10,7 @@ from hypothesis import strategies as st
 
 from cuetrack.geometry import Camera
 from cuetrack.geometry.camera import MIN_DEPTH
+from cuetrack.vision import kernels
 
 # Webcam-like calibrations: caliscope's camera 0 (strong barrel) and camera 2 (mixed signs).
 CALISCOPE_K0 = [
@@ -193,3 +194,22 @@ def test_tilted_sensor_uses_opencv(rng):
     np.testing.assert_array_equal(
         uv, cv2.projectPoints(points, np.zeros(3), np.zeros(3), K, D)[0].reshape(-1, 2)
     )
+
+
+@pytest.mark.skipif(not kernels.HAVE_NUMBA, reason="numba is not installed (optional extra 'fast')")
+@pytest.mark.parametrize("n_coefficients", [0, 5, 8, 12])
+def test_compiled_projection_is_bit_identical_to_the_numpy_path(n_coefficients, rng, monkeypatch):
+    """The compiled loop (numba) and the numpy operations give the same bits, NaN included."""
+    D = rng.normal(0.0, 0.1, n_coefficients)
+    K = np.array([[612.3, 0.4, 320.1], [0.0, 615.7, 241.9], [0.0, 0.0, 1.0]])
+    cam = Camera(K, D, 640, 480)
+    points = np.column_stack([rng.normal(0.0, 1.5, (2000, 2)), rng.normal(2.0, 1.5, 2000)])
+    points[:4] = [[np.nan, 0, 1], [0, np.inf, 1], [0, 0, -1], [0, 0, MIN_DEPTH]]
+    got = []
+    for enabled in (True, False):
+        monkeypatch.setattr(kernels, "ENABLED", enabled)
+        got.append(cam.project(points))
+    (uv_c, front_c), (uv_n, front_n) = got
+    np.testing.assert_array_equal(uv_c, uv_n)  # NaN where NaN
+    np.testing.assert_array_equal(front_c, front_n)
+    assert np.isnan(uv_c[:4]).all() and np.isfinite(uv_c).all(axis=1).mean() > 0.5

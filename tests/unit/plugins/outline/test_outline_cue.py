@@ -14,6 +14,7 @@ from cuetrack.geometry.rig import Rig
 from cuetrack.interfaces import Frame
 from cuetrack.plugin_host import PluginHost
 from cuetrack.state import make_states
+from cuetrack.vision import kernels
 
 HEAD = np.array([0.05, -0.02, 2.0])
 RADIUS = 0.1
@@ -152,3 +153,24 @@ def test_gradient_cache_equals_the_whole_image_gradient_whatever_was_asked_first
         assert oy <= y0 and ox <= x0 and oy + h >= y1 and ox + w >= x1
         np.testing.assert_allclose(gx, whole_x[oy : oy + h, ox : ox + w], atol=1e-4)
         np.testing.assert_allclose(gy, whole_y[oy : oy + h, ox : ox + w], atol=1e-4)
+
+
+@pytest.mark.skipif(not kernels.HAVE_NUMBA, reason="numba is not installed (optional extra 'fast')")
+def test_compiled_log_likelihood_equals_the_numpy_path(monkeypatch):
+    """The cue's fused compiled loops give the numpy path's values: particles on, near, out of
+    view, behind a camera, and with NaN positions."""
+    rig = _rig()
+    cue = _cue(rig)
+    images = _head_images(rig)
+    rng = np.random.default_rng(5)
+    positions = HEAD + rng.normal(0.0, 0.05, (300, 3))
+    positions[:5, 0] = np.nan
+    positions[5:10, 2] = -1.0  # behind the cameras
+    positions[10:20, 0] += 3.0  # out of the images
+    got = {}
+    for enabled in (True, False):
+        monkeypatch.setattr(kernels, "ENABLED", enabled)
+        got[enabled] = _log_lik(cue, rig, images, positions)
+    np.testing.assert_allclose(got[True], got[False], rtol=0, atol=1e-9)
+    assert np.all(got[True][:10] == 2 * cue.unseen_log_lik)
+    assert np.ptp(got[True][20:]) > 1.0  # the in-view particles are told apart
