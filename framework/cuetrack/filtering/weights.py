@@ -11,16 +11,19 @@ from __future__ import annotations
 import numpy as np
 
 
-def _as_log_weights(log_w: np.ndarray) -> np.ndarray:
+def _as_log_weights(log_w: np.ndarray) -> tuple[np.ndarray, float]:
+    """``log_w`` as ``(N,) float64`` and its maximum, checked in that one pass: the maximum is
+    NaN if any entry is NaN and ``+inf`` if any is ``+inf``."""
     log_w = np.asarray(log_w, dtype=np.float64)
     if log_w.ndim != 1 or log_w.size == 0:
         raise ValueError(f"log weights must be a non-empty (N,) array, got shape {log_w.shape}")
-    if np.isnan(log_w).any():
-        # A cue must never return NaN (interfaces.Cue); hiding it here would hide the bug.
-        raise ValueError("log weights contain NaN")
-    if np.isposinf(log_w).any():
+    peak = float(log_w.max())
+    if not peak < np.inf:
+        if np.isnan(log_w).any():
+            # A cue must never return NaN (interfaces.Cue); hiding it here would hide the bug.
+            raise ValueError("log weights contain NaN")
         raise ValueError("log weights contain +inf")
-    return log_w
+    return log_w, peak
 
 
 def log_sum_exp(log_w: np.ndarray) -> float:
@@ -31,8 +34,7 @@ def log_sum_exp(log_w: np.ndarray) -> float:
     log_w : (N,) float64
         Finite values or ``-inf``; NaN and ``+inf`` raise ``ValueError``.
     """
-    log_w = _as_log_weights(log_w)
-    peak = float(log_w.max())
+    log_w, peak = _as_log_weights(log_w)
     if peak == -np.inf:
         return -np.inf
     return peak + float(np.log(np.sum(np.exp(log_w - peak))))
@@ -56,9 +58,8 @@ def normalise_log_weights(log_w: np.ndarray) -> tuple[np.ndarray, float]:
         estimate of the step when ``log_w`` are log likelihoods of equally weighted particles;
         ``-inf`` when every entry is ``-inf`` (the filter lost the target).
     """
-    log_w = _as_log_weights(log_w)
+    log_w, peak = _as_log_weights(log_w)
     n = log_w.size
-    peak = float(log_w.max())
     if peak == -np.inf:
         return np.full(n, 1.0 / n), -np.inf
     # After subtracting the peak, the largest term is exp(0) = 1, so the sum is in [1, N].
@@ -84,8 +85,7 @@ def effective_sample_size(log_w: np.ndarray) -> float:
         In ``[1, N]``. ``N`` when every entry is ``-inf`` (the weights fall back to uniform, as in
         :func:`normalise_log_weights`).
     """
-    log_w = _as_log_weights(log_w)
-    peak = float(log_w.max())
+    log_w, peak = _as_log_weights(log_w)
     if peak == -np.inf:
         return float(log_w.size)
     shifted = np.exp(log_w - peak)

@@ -8,6 +8,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from cuetrack.geometry.camera import Camera
+from cuetrack.vision import kernels
 
 
 @dataclass(frozen=True, eq=False)
@@ -136,6 +137,19 @@ class Rig:
             pc = self.to_camera(points, c)
             uv, in_front = cam.project(pc)
             centres[c] = uv
+            if radii is not None and kernels.sphere_views(
+                uv,
+                in_front,
+                pc[:, 2],
+                radii,
+                cam.focal,
+                cam.width,
+                cam.height,
+                margin,
+                visible[c],
+                image_radii[c],
+            ):  # the compiled loop (numba): the same numbers in one pass
+                continue
             visible[c] = in_front & cam.inside(uv, margin)
             if radii is not None:
                 with np.errstate(divide="ignore", invalid="ignore"):

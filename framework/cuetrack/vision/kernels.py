@@ -432,3 +432,52 @@ def project_points(
         in_front,
     )
     return uv, in_front
+
+
+def _sphere_views_py(uv, in_front, depth, radii, focal, u_max, v_max, margin, visible, image_radii):
+    n = uv.shape[0]
+    for i in range(n):
+        u, v = uv[i, 0], uv[i, 1]
+        visible[i] = in_front[i] and u >= -margin and u <= u_max and v >= -margin and v <= v_max
+        if in_front[i]:
+            image_radii[i] = focal * radii[i] / depth[i]
+        else:
+            image_radii[i] = np.nan
+
+
+_sphere_views_nb = compile_loop(_sphere_views_py)
+
+
+def sphere_views(
+    uv: np.ndarray,
+    in_front: np.ndarray,
+    depth: np.ndarray,
+    radii: np.ndarray,
+    focal: float,
+    width: int,
+    height: int,
+    margin: float,
+    visible: np.ndarray,
+    image_radii: np.ndarray,
+) -> bool:
+    """Visibility and image radii of projected spheres by the compiled loop; False without it.
+
+    The same numbers as :meth:`cuetrack.geometry.rig.Rig.project`'s numpy: ``visible`` (N,)
+    bool is ``in_front`` and inside the image with ``margin``; ``image_radii`` (N,) float64 is
+    ``focal * radii / depth`` in front, NaN behind. Both are written in place.
+    """
+    if not enabled():
+        return False
+    _sphere_views_nb(
+        uv,
+        in_front,
+        np.ascontiguousarray(depth),
+        np.ascontiguousarray(np.broadcast_to(np.asarray(radii, np.float64), uv.shape[:1])),
+        float(focal),
+        float(width - 1 + margin),
+        float(height - 1 + margin),
+        float(margin),
+        visible,
+        image_radii,
+    )
+    return True

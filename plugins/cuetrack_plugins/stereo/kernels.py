@@ -54,6 +54,38 @@ def patch_coordinates(
     return u, v
 
 
+def _patch_bounds_py(uv0, axes, omin, omax, width, height, out):
+    # out: u_lo, u_hi, v_lo, v_hi over the patches that meet the image (inf, -inf if none).
+    n = uv0.shape[0]
+    dims = omin.shape[0]
+    out[0], out[1], out[2], out[3] = np.inf, -np.inf, np.inf, -np.inf
+    bounds = np.empty(4, np.float64)
+    for p in range(n):
+        for d in range(2):
+            lo = np.float64(uv0[p, d])
+            hi = lo
+            for k in range(dims):
+                a = np.float64(axes[p, k, d])
+                m1 = omin[k] * a
+                m2 = omax[k] * a
+                if m1 != m1 or m2 != m2:  # NaN, as numpy's min and max give
+                    lo = np.nan
+                    hi = np.nan
+                else:
+                    lo = lo + min(m1, m2)
+                    hi = hi + max(m1, m2)
+            bounds[2 * d] = lo
+            bounds[2 * d + 1] = hi
+        if bounds[1] >= -1 and bounds[0] <= width and bounds[3] >= -1 and bounds[2] <= height:
+            out[0] = min(out[0], bounds[0])
+            out[1] = max(out[1], bounds[1])
+            out[2] = min(out[2], bounds[2])
+            out[3] = max(out[3], bounds[3])
+
+
+_patch_bounds_nb = compile_loop(_patch_bounds_py)
+
+
 def patch_box(
     uv0: np.ndarray, axes: np.ndarray, offsets: np.ndarray, width: int, height: int
 ) -> tuple[int, int, int, int] | None:
@@ -68,6 +100,16 @@ def patch_box(
     """
     omin = offsets.min(axis=0).astype(np.float64)
     omax = offsets.max(axis=0).astype(np.float64)
+    if enabled():
+        found = np.empty(4, np.float64)
+        _patch_bounds_nb(uv0, axes, omin, omax, width, height, found)
+        if not found[0] < np.inf:
+            return None
+        x0 = max(int(np.floor(found[0])) - 1, 0)
+        x1 = min(int(np.ceil(found[1])) + 2, width)
+        y0 = max(int(np.floor(found[2])) - 1, 0)
+        y1 = min(int(np.ceil(found[3])) + 2, height)
+        return None if x0 >= x1 or y0 >= y1 else (y0, y1, x0, x1)
     a = axes.astype(np.float64)
     bounds = []
     for d in range(2):  # u, then v

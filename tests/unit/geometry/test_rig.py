@@ -9,6 +9,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from cuetrack.geometry import Camera, Rig
+from cuetrack.vision import kernels
 
 from .conftest import CALISCOPE, build_caliscope_rig, caliscope_camera
 
@@ -148,3 +149,23 @@ def test_hard_coded_caliscope_values_match_the_file(shared_data):
             np.testing.assert_array_equal(np.array(cameras[str(i)][key]), np.array(value))
         assert cameras[str(i)]["size"] == [1280, 720]
         assert isinstance(caliscope_camera(i), Camera)
+
+
+@pytest.mark.skipif(not kernels.HAVE_NUMBA, reason="numba is not installed (optional extra 'fast')")
+@pytest.mark.parametrize("margin", [0.0, 25.0])
+def test_compiled_projection_is_bit_identical_to_the_numpy_path(
+    caliscope_rig, rng, monkeypatch, margin
+):
+    """Centres, image radii and visibility: the same bits with and without the compiled loops."""
+    rig = caliscope_rig([0, 1])
+    points = np.column_stack([rng.normal(0.0, 1.0, (1000, 2)), rng.normal(2.0, 1.5, 1000)])
+    points[:3] = [[np.nan, 0, 2], [0, 0, -1], [5, 0, 0.1]]
+    radii = rng.uniform(0.05, 0.15, 1000)
+    got = []
+    for enabled in (True, False):
+        monkeypatch.setattr(kernels, "ENABLED", enabled)
+        got.append(rig.project(points, radii, margin=margin))
+    for compiled, numpy_path in zip(*got):
+        np.testing.assert_array_equal(compiled, numpy_path)
+    visible = got[0][2]
+    assert visible.any() and not visible.all() and not visible[:, :2].any()

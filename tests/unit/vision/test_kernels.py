@@ -183,3 +183,22 @@ def test_outline_kernels_agree(rng, monkeypatch):
     assert counted.max() == k and counted.min() < k  # outlines inside the crop and across its edge
     # |n . g| never exceeds |g|: the alignment share is in [0, 1].
     assert np.all(numpy_twin[:, 0] <= numpy_twin[:, 1] + 1e-9)
+
+
+@needs_numba
+@pytest.mark.parametrize("dims", [2, 3])
+def test_patch_box_compiled_equals_numpy(rng, monkeypatch, dims):
+    """The stereo cue's crop box: the compiled loop gives the numpy twin's box (NaN patches,
+    patches off the image, and none meeting it)."""
+    n, s = 300, 40
+    uv0 = np.column_stack([rng.uniform(-60, 140, n), rng.uniform(-60, 120, n)]).astype(np.float32)
+    uv0[:3] = np.nan
+    axes = rng.normal(0, 6, (n, dims, 2)).astype(np.float32)
+    axes[3:6] = np.nan
+    offsets = rng.uniform(-1, 3, (s, dims)).astype(np.float32)
+    for centres in (uv0, uv0 + np.float32(1000.0)):  # the second: no patch meets the image
+        compiled, numpy_twin = both_paths(
+            monkeypatch, lambda c=centres: stereo_kernels.patch_box(c, axes, offsets, 80, 60)
+        )
+        assert compiled == numpy_twin
+    assert numpy_twin is None and compiled is None
