@@ -5,6 +5,7 @@
     python benchmarks/bench_tracker.py --json out.json      # also write every row as JSON
     python benchmarks/bench_tracker.py --kernels both       # compiled (numba) and numpy kernels
     python benchmarks/bench_tracker.py --refine-cues ''     # other cues (also --cues a,b,c)
+    python benchmarks/bench_tracker.py --cameras 2,3,4     # cost per camera (views repeated)
 
 Frames of the simulator's ``walk`` scene are rendered first (not timed). The tracker starts on
 the first frame and then steps through the rest; every step gets a fresh frame (empty cache),
@@ -94,10 +95,36 @@ class StageClock:
 
 
 def render(
-    width: int, height: int, n_frames: int, seed: int = 0
+    width: int, height: int, n_frames: int, seed: int = 0, cameras: int = 2
 ) -> tuple[SimulatedSource, list[Frame]]:
     source = SimulatedSource("walk", seed=seed, width=width, height=height, n_frames=n_frames)
-    return source, list(source)
+    frames = list(source)
+    if cameras == 2:
+        return source, frames
+    return RepeatedCameras(source, cameras), [RepeatedCameras.frame(f, cameras) for f in frames]
+
+
+class RepeatedCameras:
+    """The rendered stereo pair as a rig of ``n`` cameras (the two views repeated in turn).
+
+    The simulator renders two cameras; for how the step's cost grows with the number of
+    cameras, cameras 2, 3, ... repeat views 0, 1, ... (the same pixels, so the same work per
+    camera and per pair of cameras as distinct views would cost; it says nothing of accuracy).
+    """
+
+    def __init__(self, source: SimulatedSource, n: int) -> None:
+        self.source = source
+        self.rig = source.rig.subset([c % 2 for c in range(n)])
+
+    def __len__(self) -> int:
+        return len(self.source)
+
+    def truth_at(self, index: int):
+        return self.source.truth_at(index)
+
+    @staticmethod
+    def frame(frame: Frame, n: int) -> Frame:
+        return Frame(frame.index, frame.timestamp, tuple(frame.images[c % 2] for c in range(n)))
 
 
 TRACKER_OVERRIDES: dict = {}
@@ -356,6 +383,11 @@ def main(argv: list[str] | None = None) -> None:
         default=None,
         help="frames of the long run (default 10000, quick 1000)",
     )
+    parser.add_argument(
+        "--cameras",
+        default="2",
+        help="comma list of camera counts (default 2; more repeat the rendered pair's views)",
+    )
     parser.add_argument("--json", default=None, help="write all rows to this JSON file")
     parser.add_argument(
         "--cues", default=None, help="comma list of the tracker's cues (default: the tracker's own)"
@@ -398,19 +430,37 @@ def main(argv: list[str] | None = None) -> None:
     )
 
     step_rows, ref_rows, detect_rows = [], [], []
+    camera_counts = [int(v) for v in args.cameras.split(",")]
     rendered = {}
     for width, height in sizes:
         rendered[(width, height)] = render(width, height, n_frames)
+    extra_rigs = {}  # the 640x480 (or first) size with other numbers of cameras
+    base_size = (640, 480) if (640, 480) in rendered else sizes[0]
+    for n_cams in camera_counts:
+        if n_cams != 2:
+            source, frames = rendered[base_size]
+            extra_rigs[n_cams] = (
+                RepeatedCameras(source, n_cams),
+                [RepeatedCameras.frame(f, n_cams) for f in frames],
+            )
     for compiled in paths:
         kernels.ENABLED = compiled
         label = "numba" if compiled else "numpy"
-        for (width, height), (source, frames) in rendered.items():
+        runs = [(size, 2, src) for size, src in rendered.items() if 2 in camera_counts]
+        runs += [(base_size, n_cams, src) for n_cams, src in extra_rigs.items()]
+        for (width, height), n_cams, (source, frames) in runs:
             for n in particles:
-                row = {"kernels": label, "size": f"{width}x{height}", "particles": n}
+                row = {
+                    "kernels": label,
+                    "size": f"{width}x{height}",
+                    "cameras": n_cams,
+                    "particles": n,
+                }
                 row.update(bench_step(host, source, frames, n, repeats))
                 step_rows.append(row)
                 print(
-                    f"  {label} {width}x{height} {n:5d} particles: {row['fps']:.1f} fps",
+                    f"  {label} {width}x{height} {n_cams} cameras {n:5d} particles: "
+                    f"{row['fps']:.1f} fps",
                     file=sys.stderr,
                     flush=True,
                 )
@@ -424,9 +474,10 @@ def main(argv: list[str] | None = None) -> None:
                 for r in step_rows
                 if r["kernels"] == label
                 and r["particles"] == 400
+                and r["cameras"] == 2
                 and r["size"] == f"{source.rig.cameras[0].width}x{source.rig.cameras[0].height}"
             )
-            if 400 in particles
+            if 400 in particles and 2 in camera_counts
             else None
         )
         ref_row = {
@@ -465,9 +516,9 @@ def main(argv: list[str] | None = None) -> None:
     # The stage columns of the rows (bench_step times the tracker's own cues).
     stage_columns = [k for k in step_rows[0] if k.startswith("ms_") and k != "ms_step"]
     print_table(
-        "Tracking step (CPU ms per frame, exclusive per stage; two cameras)",
+        "Tracking step (CPU ms per frame, exclusive per stage)",
         step_rows,
-        ["kernels", "size", "particles", "fps", "ms_step", *stage_columns],
+        ["kernels", "size", "cameras", "particles", "fps", "ms_step", *stage_columns],
     )
     print_table(
         "Per-particle reference (calcHist/compareHist loop) vs production skin+body, same particles",
