@@ -467,7 +467,7 @@ def main(argv: list[str] | None = None) -> None:
         source, frames = (
             rendered[(640, 480)] if (640, 480) in rendered else next(iter(rendered.values()))
         )
-        ref = bench_reference(host, source, frames, 400, 2 if quick else 4)
+        ref = bench_reference(host, source, frames, 400, 3 if quick else 8)
         step = (
             next(
                 r
@@ -488,13 +488,10 @@ def main(argv: list[str] | None = None) -> None:
         }
         ref_row["ratio_skin_body"] = ref["ms_ref_skin_body"] / ref["ms_prod_skin_body"]
         if step is not None:
-            ref_step = (
-                step["ms_step"]
-                - step["ms_skin"]
-                - step["ms_body"]
-                - step["ms_colour"]
-                + ref["ms_ref_skin_body"]
-            )
+            # The step with the reference skin and body cues in place of the production ones
+            # (as bench_reference timed both: each on a fresh frame, its conversions included;
+            # the stereo cue's grey crop, also in the ``colour`` stage, stays in the step).
+            ref_step = step["ms_step"] - ref["ms_prod_skin_body"] + ref["ms_ref_skin_body"]
             ref_row["ms_step_ref"] = ref_step
             ref_row["ratio_step"] = ref_step / step["ms_step"]
         ref_rows.append(ref_row)
