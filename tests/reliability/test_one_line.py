@@ -18,7 +18,7 @@ import pytest
 from cuetrack.interfaces import Estimate
 from cuetrack.io.tracks import TracksWriter
 
-from .conftest import command, copy_sequence, environment
+from .conftest import BIN, Run, command, copy_sequence, environment
 from .test_interrupt import long_sequence
 
 
@@ -171,3 +171,29 @@ def test_ctrl_c_in_import_exits_130_with_a_message(shared_data, tmp_path):
     lines = [ln for ln in done.stderr.splitlines() if ln.startswith("cuetrack:")]
     assert len(lines) == 1 and lines[0].startswith("cuetrack: interrupted; nothing imported")
     assert not out.exists()
+
+
+@pytest.mark.parametrize(
+    "name, args",
+    [
+        ("cuetrack-simulate", ["scenario=walk", "n_frames=2", "width=64", "height=48"]),
+        ("cuetrack-eval", ["scenario=walk", "n_frames=2", "tracker=triangulation_kalman"]),
+    ],
+    ids=["simulate", "eval"],
+)
+def test_a_slurm_launcher_without_slurm_is_one_line(tmp_path, name, args):
+    env = environment(tmp_path / "runs")
+    env["PATH"] = str(BIN)  # the console scripts, and no sbatch or srun whatever the machine has
+    proc = subprocess.run(
+        command(name, "-m", "hydra/launcher=submitit_slurm", "seed=0,1", *args),
+        capture_output=True,
+        text=True,
+        env=env,
+        cwd=tmp_path,
+        timeout=300,
+    )
+    Run(proc.returncode, proc.stdout, proc.stderr).one_line_error(
+        "hydra/launcher=submitit_slurm: Slurm's sbatch and srun not found on PATH",
+        "hydra/launcher=submitit_local",
+    )
+    assert not (tmp_path / "runs").exists()  # refused before any job or folder

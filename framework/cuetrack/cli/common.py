@@ -27,6 +27,7 @@ from cuetrack.config.compose import (
     user_overrides,
     validate_command_line,
 )
+from cuetrack.config.launchers import check_launcher
 from cuetrack.errors import CuetrackError
 
 __all__ = [
@@ -102,6 +103,7 @@ def run_hydra_command(
 
     argv = sys.argv[1:] if argv is None else argv
     try:
+        check_launcher(argv)  # a Slurm launcher without Slurm: one line, not submitit's traceback
         disable = disabled_plugins(argv)
         if disable:
             from cuetrack.plugin_host.host import DISABLE_ENV, disabled_from_environment

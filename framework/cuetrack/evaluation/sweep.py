@@ -130,26 +130,6 @@ def check_job(cfg: Any, registry: Any) -> None:
         raise ConfigError(f"n_frames={cfg.n_frames}: must be at least 1")
 
 
-#: Launchers that submit to Slurm, and the Slurm commands they run.
-SLURM_LAUNCHERS = {"submitit_slurm": ("sbatch", "srun")}
-
-
-def check_launcher(argv: Sequence[str]) -> None:
-    """A Slurm launcher on a machine without Slurm: one line now, not submitit's traceback."""
-    import shutil
-
-    for arg in argv:
-        key, _, value = arg.lstrip("+").partition("=")
-        if key == "hydra/launcher" and value in SLURM_LAUNCHERS:
-            missing = [c for c in SLURM_LAUNCHERS[value] if shutil.which(c) is None]
-            if missing:
-                raise ConfigError(
-                    f"hydra/launcher={value}: Slurm's {' and '.join(missing)} not found on PATH "
-                    f"(run it on a Slurm login node; hydra/launcher=submitit_local runs the same "
-                    f"jobs on this machine)"
-                )
-
-
 def prepare_sweep(
     config_name: str, argv: Sequence[str], render: bool = True, progress: bool = True
 ) -> SweepPlan:
@@ -166,6 +146,7 @@ def prepare_sweep(
     from omegaconf.errors import OmegaConfBaseException
 
     from cuetrack.config.compose import command_line_hydra
+    from cuetrack.config.launchers import check_launcher
     from cuetrack.evaluation.job import skip_message
     from cuetrack.evaluation.sources import (
         SequenceSpec,
