@@ -145,6 +145,19 @@ def test_faces_that_never_triangulate_are_explained(cli, three_second_face, tmp_
     assert "with estimate: 0.0 %" in run.stdout
 
 
+def test_eval_explains_faces_that_never_triangulate(cli, three_second_face, tmp_path):
+    sequence = copy_sequence(three_second_face, tmp_path / "seq")
+    swap_cameras(sequence)
+    run = cli("cuetrack-eval", f"sequence={sequence}", "tracker=triangulation_kalman")
+    line = run.one_warning(
+        "a face was found in each camera for 2.",
+        "triangulate behind the cameras",
+        "left and right swapped, or a wrong calibration",
+    )
+    assert line.startswith("cuetrack: warning: pasted: ")  # which sequence, in a sweep of many
+    assert "coverage 0.0 %" in run.stdout
+
+
 def test_a_correct_rig_gets_no_such_warning(cli, three_second_face):
     run = cli("cuetrack-track", f"sequence={three_second_face}", "tracker=triangulation_kalman")
     assert run.returncode == 0 and run.cuetrack_lines == [], run.stderr

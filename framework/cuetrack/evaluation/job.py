@@ -175,6 +175,7 @@ def _run(cfg: Any, run_dir: Path, overrides: list[str], ids: dict[str, Any]) -> 
         read_visibility_columns,
         track_quality,
     )
+    from cuetrack.io.rig_consistency import StereoConsistencyMonitor
     from cuetrack.io.tracks import TracksWriter, read_tracks
     from cuetrack.plugin_host.host import default_host
     from cuetrack.progress import progress_bar
@@ -213,15 +214,24 @@ def _run(cfg: Any, run_dir: Path, overrides: list[str], ids: dict[str, Any]) -> 
         leave=False,
     )
     tracks_path = run_dir / TRACKS_FILE
+    monitor = StereoConsistencyMonitor(source.rig)  # faces that never triangulate: say why
+
+    def on_estimate(frame: Any, estimate: Any) -> None:
+        writer.write(frame.index, frame.timestamp, estimate)
+        monitor.observe(frame, has_estimate=estimate.has_position)
+
     with TracksWriter(tracks_path) as writer:
         result = run_tracker(
             tracker,
             source,
-            on_estimate=lambda f, e: writer.write(f.index, f.timestamp, e),
+            on_estimate=on_estimate,
             max_frames=cfg.max_frames,
             progress=bar.update,
         )
     bar.close()
+    rig_warning = monitor.warning()
+    if rig_warning:
+        print(f"cuetrack: warning: {ident['sequence']}: {rig_warning}", file=sys.stderr)
 
     values: dict[str, Any] = dict(ident)
     truth = source.groundtruth
