@@ -52,7 +52,7 @@ def test_saved_recording_verifies_and_holds_images_3d_and_time_series(tmp_path):
     assert proc.returncode == 0, proc.stderr
     recording = tmp_path / "run.rrd"
     assert f"viewer: {recording}" in proc.stdout
-    assert not list(tmp_path.glob(".run.rrd*"))  # the temporary name is gone
+    assert not list(tmp_path.glob("run.rrd.partial-*"))  # the temporary name is gone
     verify = subprocess.run(
         [str(BIN / "rerun"), "rrd", "verify", str(recording)],
         capture_output=True, text=True, timeout=120,
@@ -112,3 +112,110 @@ def test_viewer_without_rerun_sdk_is_a_one_line_error(tmp_path):
     assert lines[-1].startswith("cuetrack: viewer=rerun needs the Rerun SDK: pip install"), lines
     assert "Traceback" not in proc.stderr
     assert not (tmp_path / "run.rrd").exists()
+
+
+# -- the recording's file, without rerun-sdk ------------------------------------------------
+
+
+class _Anything:
+    """Any Rerun archetype or constant: accepts every argument, has every attribute."""
+
+    def __init__(self, *args: object, **kwargs: object) -> None:
+        pass
+
+    def __getattr__(self, name: str) -> _Anything:
+        return _Anything()
+
+    def __call__(self, *args: object, **kwargs: object) -> _Anything:
+        return _Anything()
+
+
+class _FileRecording:
+    """The part of ``rerun.RecordingStream`` the file depends on, as Rerun's file sink does it:
+    ``save`` creates (truncates) the file, every ``log`` appends, ``disconnect`` finishes it."""
+
+    fail_save = False
+
+    def __init__(self, name: str) -> None:
+        self.handle: object = None
+
+    def save(self, path: Path) -> None:
+        if self.fail_save:
+            raise OSError("file sink refused")
+        self.handle = open(path, "wb", buffering=0)  # noqa: SIM115 - closed by disconnect
+        self.handle.write(b"RRF2")  # type: ignore[attr-defined]
+
+    def log(self, entity: str, *args: object, **kwargs: object) -> None:
+        if self.handle is not None:
+            self.handle.write(entity.encode() + b"\n")  # type: ignore[attr-defined]
+
+    def flush(self) -> None:
+        if self.handle is not None:
+            self.handle.flush()  # type: ignore[attr-defined]
+
+    def disconnect(self) -> None:
+        if self.handle is not None:
+            self.handle.close()  # type: ignore[attr-defined]
+            self.handle = None
+
+    def spawn(self) -> None:
+        raise AssertionError("not asked to spawn")
+
+
+@pytest.fixture
+def stand_in_rerun(monkeypatch):
+    """A ``rerun`` module standing in for rerun-sdk (not installed here: ~670 MB): only the
+    viewer's file handling is under test, which is cuetrack's, not Rerun's."""
+    import types
+
+    module = types.ModuleType("rerun")
+    module.RecordingStream = _FileRecording  # type: ignore[attr-defined]
+    module.__getattr__ = lambda name: _Anything()  # type: ignore[method-assign]
+    monkeypatch.setitem(sys.modules, "rerun", module)
+    monkeypatch.setattr(_FileRecording, "fail_save", False)
+    return module
+
+
+def _rig():
+    import numpy as np
+
+    from cuetrack.geometry.camera import Camera
+    from cuetrack.geometry.rig import Rig
+
+    cam = Camera(np.array([[60.0, 0, 31.5], [0, 60.0, 23.5], [0, 0, 1]]), np.zeros(5), 64, 48)
+    return Rig.stereo(cam, cam, np.eye(3), np.array([-0.2, 0.0, 0.0]))
+
+
+def test_the_recording_is_written_under_a_partial_name_and_renamed_at_close(
+    stand_in_rerun, tmp_path
+):
+    from cuetrack.viz.rerun_viewer import RerunViewer
+
+    target = tmp_path / "run.rrd"
+    target.write_bytes(b"an earlier recording")
+    viewer = RerunViewer(_rig(), save=target, spawn=False)
+    (partial,) = tmp_path.glob("run.rrd.partial-*.rrd")  # io.atomic's name, Rerun's extension
+    assert partial.read_bytes().startswith(b"RRF2")
+    mask = os.umask(0)
+    os.umask(mask)
+    assert partial.stat().st_mode & 0o777 == 0o666 & ~mask  # an output's usual permissions
+    assert target.read_bytes() == b"an earlier recording"  # untouched while the run goes on
+    assert viewer.close() == target
+    assert target.read_bytes().startswith(b"RRF2") and b"world/cam1" in target.read_bytes()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["run.rrd"]
+
+
+def test_an_abandoned_or_failed_recording_leaves_the_earlier_file_and_no_partial(
+    stand_in_rerun, tmp_path
+):
+    from cuetrack.viz.rerun_viewer import RerunViewer
+
+    target = tmp_path / "run.rrd"
+    target.write_bytes(b"an earlier recording")
+    RerunViewer(_rig(), save=target, spawn=False).abandon()  # a run that failed
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["run.rrd"]
+    _FileRecording.fail_save = True  # the file sink cannot start
+    with pytest.raises(OSError, match="file sink refused"):
+        RerunViewer(_rig(), save=target, spawn=False)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["run.rrd"]
+    assert target.read_bytes() == b"an earlier recording"

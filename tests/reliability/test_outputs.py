@@ -186,3 +186,29 @@ def test_overwrite_keeps_a_users_files_in_the_sequence_folder(cli, tmp_path):
     assert run.returncode == 0, run.stderr
     assert (out / "notes.txt").read_text() == "my notes"
     assert sorted(p.name for p in tmp_path.iterdir() if p.name.startswith("walk")) == ["walk"]
+
+
+def test_symbolic_links_planted_beside_an_output_are_never_followed(cli, noise_sequence, tmp_path):
+    """Another user of a shared folder plants links at names a writer might use; the victim they
+    point at is never written, and the output itself is a new file, never written through a link.
+    """
+    victim = tmp_path / "victim.txt"
+    victim.write_text("precious")
+    out = tmp_path / "tracks.csv"
+    planted = ["tracks.csv.tmp", ".tracks.csv.tmp", "tracks.csv.partial", "tracks.csv.partial-0"]
+    for name in planted:
+        (tmp_path / name).symlink_to(victim)
+    out.symlink_to(victim)  # even the output: overwrite=true replaces the link, not its target
+    args = (f"sequence={noise_sequence}", f"output={out}", "tracker=triangulation_kalman")
+    run = cli("cuetrack-track", *args, "overwrite=true")
+    assert run.returncode == 0, run.stderr
+    assert victim.read_text() == "precious"
+    assert not out.is_symlink() and len(read_tracks(out)["frame"]) == 6
+    assert all((tmp_path / name).is_symlink() for name in planted)
+
+    # The lock's name is known in advance: a link there is refused (O_NOFOLLOW), not followed.
+    (tmp_path / ".tracks.csv.lock").symlink_to(victim)
+    before = out.read_bytes()
+    run = cli("cuetrack-track", *args, "overwrite=true")
+    run.one_line_error(str(out), "cannot be written", "symbolic links")
+    assert victim.read_text() == "precious" and out.read_bytes() == before

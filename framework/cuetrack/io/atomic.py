@@ -7,8 +7,9 @@ Every file or folder cuetrack writes goes through this module:
   exclusively, so no symbolic link planted there is followed), and renamed into place
   (``os.replace``) only when it is complete. A run that is killed leaves the earlier output as it
   was, and what it wrote so far under the ``.partial-`` name;
-* a folder is swapped: the old one moved aside, the new one renamed into place, the old one
-  deleted (:func:`replace_folder`);
+* a folder is swapped: exchanged with the old one in one step where Linux offers it
+  (``renameat2(RENAME_EXCHANGE)``), else the old one moved aside and the new one renamed into
+  place; then the old one is deleted (:func:`replace_folder`);
 * :func:`output_lock` holds an ``fcntl.flock`` lock beside the output for the whole run, so a
   second run on the same output refuses with one line. A lock dies with its process: a killed
   run never blocks the next one;
@@ -163,16 +164,47 @@ def partial_folder(target: str | os.PathLike[str]) -> Path:
     return Path(name)
 
 
-def replace_folder(partial: str | os.PathLike[str], target: str | os.PathLike[str]) -> Path:
-    """Put the complete folder ``partial`` at ``target``: the old ``target`` (if any) is moved
-    aside, ``partial`` renamed into place, then the old one deleted.
+_AT_FDCWD = -100
+_RENAME_EXCHANGE = 2  # linux/fs.h
 
-    At every moment either the old or the new folder is at ``target`` but for the instant
-    between the two renames; a run killed there leaves the old one as ``<name>.old-XXXXXXXX``.
+
+def _exchange(a: Path, b: Path) -> bool:
+    """Swap the paths ``a`` and ``b`` in one step (Linux ``renameat2(RENAME_EXCHANGE)``).
+
+    False where the C library or the file system does not offer it (the caller falls back to
+    two renames); any other failure raises OSError.
+    """
+    import ctypes
+
+    try:
+        renameat2 = ctypes.CDLL(None, use_errno=True).renameat2
+    except (AttributeError, OSError):  # not glibc >= 2.28, not Linux
+        return False
+    renameat2.argtypes = [ctypes.c_int, ctypes.c_char_p, ctypes.c_int, ctypes.c_char_p]
+    renameat2.argtypes += [ctypes.c_uint]
+    if renameat2(_AT_FDCWD, os.fsencode(a), _AT_FDCWD, os.fsencode(b), _RENAME_EXCHANGE) == 0:
+        return True
+    code = ctypes.get_errno()
+    if code in (errno.EINVAL, errno.ENOSYS, errno.EOPNOTSUPP, errno.ENOTSUP):
+        return False  # this file system cannot exchange
+    raise OSError(code, os.strerror(code), str(b))
+
+
+def replace_folder(partial: str | os.PathLike[str], target: str | os.PathLike[str]) -> Path:
+    """Put the complete folder ``partial`` at ``target`` and delete the old ``target`` (if any).
+
+    Where Linux offers it the two folders are exchanged in one step (``renameat2`` with
+    ``RENAME_EXCHANGE``): at every moment a complete folder is at ``target``, and a run killed
+    after the exchange leaves (what is left of) the old one under ``partial``'s name.
+    Elsewhere the old one is moved aside and ``partial`` renamed into place: a run killed in the
+    instant between the two renames leaves the old one as ``<name>.old-XXXXXXXX/<name>``.
     """
     partial, target = Path(partial), Path(target)
     aside = None
     try:
+        if target.is_dir() and not target.is_symlink() and _exchange(partial, target):
+            shutil.rmtree(partial, ignore_errors=True)  # the old folder, now at partial's name
+            return target
         if target.exists() or target.is_symlink():
             aside = Path(tempfile.mkdtemp(prefix=f"{target.name}.old-", dir=target.parent))
             os.rename(target, aside / target.name)

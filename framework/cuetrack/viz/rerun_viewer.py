@@ -30,6 +30,7 @@ import numpy as np
 from cuetrack.errors import ConfigError
 from cuetrack.geometry.rig import Rig
 from cuetrack.interfaces import Estimate, Frame
+from cuetrack.io.atomic import commit, discard, partial_file
 from cuetrack.viz.rerun_config import RerunViewerConfig
 
 STATE_CODES = {"detecting": 0, "tracking": 1, "lost": 2}
@@ -63,7 +64,8 @@ class RerunViewer:
     ----------
     rig : Rig
     save : path-like, optional
-        Write the recording here; it is written under a temporary name and renamed by
+        Write the recording here; it is written beside it under a temporary name
+        (``<name>.partial-XXXXXXXX.rrd``, :mod:`cuetrack.io.atomic`) and renamed by
         :meth:`close`, so an interrupted run leaves no half file at ``save``.
     spawn : bool
         Start the Rerun viewer and stream to it.
@@ -100,17 +102,23 @@ class RerunViewer:
         self.max_particles = int(max_particles)
         self.trail_frames = int(trail_frames)
         self.path = None if save is None else Path(save)
-        self._temporary = (
-            None if self.path is None else self.path.with_name(f".{self.path.name}.tmp")
-        )
+        self._temporary: Path | None = None
         self._trail: list[np.ndarray] = []
         self._state: str | None = None
         self.rec = rr.RecordingStream(name)
-        if self._temporary is not None:
-            self.rec.save(self._temporary)
-        if spawn:
-            self.rec.spawn()
-        self._log_rig()
+        if self.path is not None:
+            # <name>.partial-XXXXXXXX.rrd beside the target (io.atomic: created exclusively,
+            # an unpredictable name); Rerun's file sink truncates and fills it.
+            self._temporary = partial_file(self.path, suffix=".rrd")
+        try:
+            if self._temporary is not None:
+                self.rec.save(self._temporary)
+            if spawn:
+                self.rec.spawn()
+            self._log_rig()
+        except BaseException:
+            discard(self._temporary)  # nothing recorded yet: no partial file left behind
+            raise
 
     # -- static ------------------------------------------------------------------------------
 
@@ -247,11 +255,9 @@ class RerunViewer:
         self.rec.disconnect()
         if self._temporary is None or self.path is None:
             return None
-        os.replace(self._temporary, self.path)
-        return self.path
+        return commit(self._temporary, self.path)
 
     def abandon(self) -> None:
         """Stop logging after a failed run; a partial recording is removed, never left at save."""
         self.rec.disconnect()
-        if self._temporary is not None:
-            self._temporary.unlink(missing_ok=True)
+        discard(self._temporary)
