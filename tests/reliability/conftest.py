@@ -32,9 +32,11 @@ WIDTH, HEIGHT = 320, 240
 HEAD_RADIUS = 0.09
 
 
-def tiny_rig() -> Rig:
-    K = np.array([[300.0, 0, 159.5], [0, 300.0, 119.5], [0, 0, 1]])
-    cam = Camera(K, np.zeros(5), WIDTH, HEIGHT)
+def tiny_rig(width: int = WIDTH, height: int = HEIGHT) -> Rig:
+    """Two parallel cameras 20 cm apart; a 56 degree horizontal field of view at any size."""
+    f = 300.0 * width / WIDTH
+    K = np.array([[f, 0, (width - 1) / 2], [0, f, (height - 1) / 2], [0, 0, 1]])
+    cam = Camera(K, np.zeros(5), width, height)
     return Rig.stereo(cam, cam, np.eye(3), np.array([-0.2, 0.0, 0.0]))
 
 
@@ -43,12 +45,16 @@ def head_at(i: int) -> np.ndarray:
     return np.array([-0.1 + 0.02 * i, 0.0, 1.4 + 0.01 * i])
 
 
-def write_noise_sequence(path: Path, n_frames: int = 6, seed: int = 0) -> Path:
+def write_noise_sequence(
+    path: Path, n_frames: int = 6, seed: int = 0, size: tuple[int, int] = (WIDTH, HEIGHT)
+) -> Path:
+    """``n_frames`` of random noise, ``size`` = (width, height), at 10 fps (no ground truth)."""
     rng = np.random.default_rng(seed)
-    with SequenceWriter(path, tiny_rig(), fps=10.0, name="noise") as writer:
+    width, height = size
+    with SequenceWriter(path, tiny_rig(width, height), fps=10.0, name="noise") as writer:
         for i in range(n_frames):
             images = tuple(
-                rng.integers(0, 255, (HEIGHT, WIDTH, 3), dtype=np.uint8) for _ in range(2)
+                rng.integers(0, 255, (height, width, 3), dtype=np.uint8) for _ in range(2)
             )
             writer.write(i, images, i / 10.0)
     return path

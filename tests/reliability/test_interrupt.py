@@ -104,26 +104,7 @@ def test_ctrl_c_leaves_the_rows_so_far_readable_and_says_where(tmp_path):
     sequence = long_sequence(tmp_path / "long")
     out = tmp_path / "tracks.csv"
     args = [f"sequence={sequence}", "tracker=triangulation_kalman", f"output={out}"]
-    proc = subprocess.Popen(
-        command("cuetrack-track", *args),
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-        env=environment(tmp_path / "runs"),
-        cwd=tmp_path,
-    )
-    try:
-        deadline = time.monotonic() + 120
-        while complete_rows(out) < 2:  # the header and a first row
-            assert proc.poll() is None, proc.communicate()
-            assert time.monotonic() < deadline, "no row written in 120 s"
-            time.sleep(0.02)
-        proc.send_signal(signal.SIGINT)  # what Ctrl-C in a terminal sends
-        stdout, stderr = proc.communicate(timeout=60)
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-            proc.wait()
+    proc, stdout, stderr = interrupt_after_first_row(args, tmp_path, out, partial_only=False)
 
     assert proc.returncode == 130, stderr
     assert "Traceback" not in stderr, stderr
