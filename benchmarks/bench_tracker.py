@@ -137,7 +137,8 @@ class TruthInitialiser:
         self.source = source
 
     def initialise(self, frame: Frame, n_particles: int, rng: np.random.Generator):
-        from cuetrack.interfaces import Initialisation, TargetInfo
+        from cuetrack.interfaces import Initialisation
+        from cuetrack.sim.true_target import true_target
         from cuetrack.state import make_states
 
         truth = self.source.truth_at(frame.index % len(self.source))
@@ -145,21 +146,8 @@ class TruthInitialiser:
             return None
         head, radius = np.asarray(truth[:3], dtype=np.float64), float(truth[3])
         states = make_states(head + rng.normal(0.0, 0.03, (n_particles, 3)), radius=radius)
-        centres, radii, _ = self.source.rig.project(head[None, :], np.array([radius]))
-        boxes = [
-            np.array(
-                [
-                    centres[c, 0, 0] - radii[c, 0],
-                    centres[c, 0, 1] - radii[c, 0],
-                    2 * radii[c, 0],
-                    2 * radii[c, 0],
-                ]
-            )
-            .round()
-            .astype(int)
-            for c in range(self.source.rig.n_cameras)
-        ]
-        return Initialisation(states, np.zeros(n_particles), TargetInfo(head, radius, boxes))
+        target = true_target(self.source.rig, head, radius)
+        return Initialisation(states, np.zeros(n_particles), target)
 
 
 def started_tracker(host, source, frames, n_particles):

@@ -20,6 +20,7 @@ from cuetrack.filtering.particle_filter import project_particles
 from cuetrack.geometry.camera import Camera
 from cuetrack.geometry.rig import Rig
 from cuetrack.interfaces import Frame, ParticleViews, TargetInfo
+from cuetrack.sim.true_target import true_target
 from cuetrack.state import make_states
 
 WIDTH, HEIGHT, FOCAL = 320, 240, 300.0
@@ -121,21 +122,7 @@ class Scene:
 
     def target(self) -> TargetInfo:
         """What a face detector would report: the projected head's box in every camera."""
-        centres, radii, _ = self.rig.project(self.head[None, :], np.array([self.radius]))
-        boxes = [
-            np.array(
-                [
-                    centres[c, 0, 0] - radii[c, 0],
-                    centres[c, 0, 1] - radii[c, 0],
-                    2 * radii[c, 0],
-                    2 * radii[c, 0],
-                ]
-            )
-            .round()
-            .astype(int)
-            for c in range(self.rig.n_cameras)
-        ]
-        return TargetInfo(position=self.head.copy(), radius=self.radius, face_boxes=boxes)
+        return true_target(self.rig, self.head, self.radius)
 
     def start_states(self, rng: np.random.Generator, n: int = 50) -> np.ndarray:
         """``(n, 7)`` an initialiser's cloud: around the head, 3 cm spread."""

@@ -16,8 +16,9 @@ import pytest
 
 from cuetrack.config.build import BuildContext
 from cuetrack.filtering.particle_filter import project_particles
-from cuetrack.interfaces import Frame, TargetInfo
+from cuetrack.interfaces import Frame
 from cuetrack.plugin_host import PluginHost
+from cuetrack.sim.true_target import true_target
 from cuetrack.state import make_states
 from cuetrack.vision import kernels
 from cuetrack.vision.colour import HsvBinning, frame_bins_lazy, frame_hsv
@@ -70,24 +71,6 @@ def build(name, rig, params=None):
     return BuildContext(PluginHost().registry, rig=rig).build("cue", name, params or {})
 
 
-def target_of(rig, head, radius):
-    centres, radii, _ = rig.project(head[None, :], np.array([radius]))
-    boxes = [
-        np.array(
-            [
-                centres[c, 0, 0] - radii[c, 0],
-                centres[c, 0, 1] - radii[c, 0],
-                2 * radii[c, 0],
-                2 * radii[c, 0],
-            ]
-        )
-        .round()
-        .astype(int)
-        for c in range(rig.n_cameras)
-    ]
-    return TargetInfo(position=head.copy(), radius=radius, face_boxes=boxes)
-
-
 def test_skin_cue_equals_the_per_particle_reference(scene, kernel_path):
     rig, images, head, radius = scene
     cue = build("skin", rig)
@@ -104,7 +87,7 @@ def test_body_cue_equals_the_calchist_comparehist_reference(scene, kernel_path):
     cue = build("body", rig)
     frame = Frame(0, 0.0, images)
     views = project_particles(rig, particles(head, radius), frame)
-    cue.start(frame, views, target_of(rig, head, radius))
+    cue.start(frame, views, true_target(rig, head, radius))
     assert all(t is not None for t in cue.targets)
     expected = load_reference().body_log_likelihood(cue, views, Frame(0, 0.0, images))
     got = cue.log_likelihood(views, frame)
@@ -137,7 +120,7 @@ def test_results_do_not_depend_on_the_converted_region(scene, kernel_path, name,
     cue = build(name, rig)
     states = particles(head, radius)
     start = Frame(0, 0.0, images)
-    cue.start(start, project_particles(rig, states, start), target_of(rig, head, radius))
+    cue.start(start, project_particles(rig, states, start), true_target(rig, head, radius))
     restricted = Frame(0, 0.0, images)
     got = cue.log_likelihood(project_particles(rig, states, restricted), restricted)
 
