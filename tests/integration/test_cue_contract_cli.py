@@ -47,6 +47,8 @@ class ProbeCue:
         n = views.n_particles
         if self.mode == "scalar":
             return 0.0 * float(n)
+        if self.mode == "list":
+            return [0.0] * n
         if self.mode == "nan":
             return np.full(n, np.nan)
         if self.mode == "write_states":
@@ -122,6 +124,7 @@ def _error_line(result: subprocess.CompletedProcess) -> str:
     ("mode", "expected"),
     [
         ("scalar", "cuetrack: cue 'probe' returned a float, expected an array of shape (50,)"),
+        ("list", "cuetrack: cue 'probe' returned a list, expected an array of shape (50,)"),
         ("nan", "cuetrack: cue 'probe' returned NaN for 50 of 50 particles"),
         (
             "write_states",
