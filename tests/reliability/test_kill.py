@@ -154,8 +154,9 @@ def kill_repeatedly(args: list[str], out: Path, cwd: Path, check) -> list[bool]:
     print(f"{out.name}: {sum(killed)} of {RUNS} runs killed, {len(left)} killed while writing "
           f"(a .partial- output left); a full run: {timing.startup:.2f} s start-up, "
           f"{timing.writing:.2f} s writing, {timing.exit:.2f} s after the rename")  # fmt: skip
-    # Runs really were killed while writing: what they wrote is left under a .partial- name.
-    assert len(left) >= RUNS // 4, f"too few runs were killed while writing ({len(left)})"
+    # Runs really were killed while writing: what they wrote is left under a .partial- name
+    # (about 7 of the 10 odd runs; the writing of a later run may be shorter than measured).
+    assert len(left) >= 3, f"too few runs were killed while writing ({len(left)})"
     return killed
 
 
