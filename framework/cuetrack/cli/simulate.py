@@ -80,17 +80,11 @@ def with_scene_seed(cfg: Any, given: list[str]) -> Any:
     and without ``scene_seed`` and ``plugins`` (the simulator's own config has neither)."""
     import sys
 
-    from omegaconf import OmegaConf
+    from cuetrack.sim.config import scene_node_of
 
     if "seed" in given:
         print(SEED_DEPRECATED, file=sys.stderr)
-    data = OmegaConf.to_container(cfg, resolve=False)
-    assert isinstance(data, dict)
-    scene_seed = data.pop("scene_seed", None)
-    data.pop("plugins", None)
-    if scene_seed is not None:
-        data["seed"] = scene_seed
-    return OmegaConf.create(data)
+    return scene_node_of(cfg)
 
 
 def _command_line_keys() -> list[str]:

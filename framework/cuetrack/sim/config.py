@@ -136,12 +136,32 @@ def to_simulate_config(node: Any) -> SimulateConfig:
         cfg = node
     else:
         try:
-            merged = OmegaConf.merge(OmegaConf.structured(SimulateConfig), node)
+            scene = scene_node_of(node)
+            merged = OmegaConf.merge(OmegaConf.structured(SimulateConfig), scene)
             cfg = OmegaConf.to_object(merged)  # type: ignore[assignment]
         except OmegaConfBaseException as exc:
             raise ConfigError(f"config: {hydra_error_line(exc)}") from None
     validate(cfg)
     return cfg
+
+
+#: Keys of ``cuetrack-simulate``'s command node (SimulateCommandConfig) that are not the scene's.
+COMMAND_ONLY_KEYS = ("scene_seed", "plugins")
+
+
+def scene_node_of(node: Any) -> DictConfig:
+    """The scene's config of a composed ``simulate`` node: ``seed`` set to ``scene_seed`` where
+    that is given, and without the command-only keys, so that the command, the Python API and the
+    cache hash the same config."""
+    data = OmegaConf.to_container(node, resolve=False) if OmegaConf.is_config(node) else dict(node)
+    if not isinstance(data, dict):
+        raise ConfigError("config: a simulate config must be a mapping")
+    scene_seed = data.pop("scene_seed", None)
+    for key in COMMAND_ONLY_KEYS:
+        data.pop(key, None)
+    if scene_seed is not None:
+        data["seed"] = scene_seed
+    return OmegaConf.create(data)
 
 
 def parse_colour(text: str, where: str) -> tuple[float, float, float]:
