@@ -18,14 +18,23 @@ import itertools
 from dataclasses import dataclass
 from typing import Any
 
+import cv2
 import numpy as np
 
 from cuetrack.geometry.camera import Camera
 from cuetrack.geometry.rig import Rig
 from cuetrack.geometry.triangulation import reprojection_errors, triangulate_rays
 from cuetrack.interfaces import Frame
+from cuetrack.vision.budgeted_search import (
+    Rotation,
+    SearchItem,
+    epipolar_window,
+    primary_camera,
+    region_items,
+    search_items,
+)
 from cuetrack.vision.face_search_config import FaceSearchConfig
-from cuetrack.vision.faces import FaceDetector, search_reduced
+from cuetrack.vision.faces import FaceDetector, pad_boxes, search_reduced
 from cuetrack.vision.skin_model import frame_skin_probability
 from cuetrack.vision.skin_regions import faces_in_skin, skin_regions
 
@@ -334,6 +343,14 @@ def match_candidates(
     return [valid.match(m, valid.geometric_cost[m]) for m in kept]
 
 
+def frame_grey(frame: Frame, cam: int) -> np.ndarray | None:
+    """``(H, W) uint8`` grey image of camera ``cam`` (None without an image), memoised per frame."""
+    image = frame.images[cam]
+    if image is None:
+        return None
+    return frame.cache.get(("grey", cam), lambda: FaceDetector.grey(image))
+
+
 class FaceSearch:
     """Per-frame face boxes in every camera and their cross-camera match.
 
@@ -343,6 +360,10 @@ class FaceSearch:
     skin_model : object with ``skin_mask(bgr, threshold)``, optional
         Needed for ``use_skin_roi`` and :meth:`skin_boxes`; the skin plugin hands over the shipped
         one (``cuetrack_plugins.skin.default_model.default_skin_model``).
+    rig : Rig, optional
+        With a rig and ``config.search_budget_px > 0`` the search fits a frame
+        (:mod:`cuetrack.vision.budgeted_search`: one camera in turn, within the budget, the
+        others along the epipolar segments of its boxes); without, every camera in full.
 
     Raises
     ------
@@ -350,8 +371,12 @@ class FaceSearch:
         ``use_skin_roi`` without a ``skin_model``.
     """
 
-    def __init__(self, config: FaceSearchConfig, skin_model: Any = None) -> None:
+    def __init__(
+        self, config: FaceSearchConfig, skin_model: Any = None, rig: Rig | None = None
+    ) -> None:
         self.config = config
+        self.rig = rig
+        self.rotation = Rotation()
         self.detector = FaceDetector.from_config(config)
         if skin_model is None and config.use_skin_roi:
             raise ValueError("FaceSearch: use_skin_roi needs a skin_model")
@@ -361,8 +386,14 @@ class FaceSearch:
         self._cache_key = (
             "face_boxes", c.use_skin_roi, c.skin_threshold, c.skin_min_area, c.skin_pad,
             c.cascade, c.scale_factor, c.min_neighbors, c.min_size, c.max_size, c.equalise,
-            c.roi_pad, c.max_detect_width, id(skin_model),
+            c.roi_pad, c.max_detect_width, id(skin_model), c.search_budget_px, c.search_tile_px,
+            c.search_overlap_px, c.skin_roi_scale, id(rig),
         )  # fmt: skip
+
+    @property
+    def budgeted(self) -> bool:
+        """The search fits a frame (a rig and a budget); else every camera is searched in full."""
+        return self.rig is not None and self.config.search_budget_px > 0
 
     def boxes_in(self, bgr: np.ndarray, skin_mask: np.ndarray | None = None) -> np.ndarray:
         """``(K, 4) int32`` face boxes of one image (``skin_mask``: precomputed skin map)."""
@@ -393,6 +424,8 @@ class FaceSearch:
 
     def boxes(self, frame: Frame) -> list[np.ndarray | None]:
         """Face boxes per camera of ``frame`` (None where a camera has no image); cached."""
+        if self.budgeted:
+            return frame.cache.get((*self._cache_key, "budgeted"), lambda: self._budgeted(frame))
 
         def compute(cam: int, image: np.ndarray) -> np.ndarray:
             width = image.shape[1]
@@ -406,6 +439,94 @@ class FaceSearch:
             return self.boxes_in(image, mask)
 
         return self._per_camera(frame, self._cache_key, compute)
+
+    # -- the search that fits a frame ---------------------------------------------------------
+
+    def _image_scale(self, image: np.ndarray) -> float:
+        width = image.shape[1]
+        limit = self.config.max_detect_width
+        return limit / width if 0 < limit < width else 1.0
+
+    def _skin_rois(self, image: np.ndarray) -> np.ndarray:
+        """``(R, 4)`` padded skin regions of one image from its skin map at ``skin_roi_scale``."""
+        c = self.config
+        scale = float(np.clip(c.skin_roi_scale, 0.05, 1.0))
+        small = image
+        if scale < 1.0:
+            small = cv2.resize(image, None, fx=scale, fy=scale, interpolation=cv2.INTER_AREA)
+        mask = self.skin_model.skin_mask(small, threshold=c.skin_threshold)
+        min_area = max(1, int(round(c.skin_min_area * scale * scale)))
+        regions = skin_regions(mask, min_area=min_area, pad=c.skin_pad) / scale
+        regions = np.round(regions).astype(np.int64)
+        height, width = image.shape[:2]
+        return pad_boxes(regions, c.roi_pad, width, height)
+
+    def _search_regions(self, frame: Frame, cam: int, rects: np.ndarray, mode: str) -> np.ndarray:
+        """Faces in the regions ``rects`` of camera ``cam``, within the frame's budget."""
+        image, grey = frame.images[cam], frame_grey(frame, cam)
+        assert image is not None and grey is not None
+        items = region_items(rects, self.config, self._image_scale(image))
+        if not items:
+            return np.zeros((0, 4), np.int32)
+        chosen = self.rotation.take((mode, cam), items, self.config.search_budget_px)
+        return search_items(self.detector, grey, chosen)
+
+    def primary(self, frame: Frame) -> int | None:
+        """The camera searched in full on ``frame`` (in turn), None without images."""
+        return primary_camera(frame.index, [im is not None for im in frame.images])
+
+    def region_boxes(self, frame: Frame, cam: int) -> np.ndarray:
+        """``(K, 4)`` faces in the skin regions of camera ``cam`` (or its whole image without
+        ``use_skin_roi``), within the budget; cached."""
+        image = frame.images[cam]
+        assert image is not None
+
+        def compute() -> np.ndarray:
+            if not self.config.use_skin_roi:
+                return self.whole_boxes(frame, cam)
+            return self._search_regions(frame, cam, self._skin_rois(image), "skin")
+
+        return frame.cache.get((*self._cache_key, "region_boxes", cam), compute)
+
+    def whole_boxes(self, frame: Frame, cam: int) -> np.ndarray:
+        """``(K, 4)`` faces in the whole image of camera ``cam``, within the budget; cached."""
+        image = frame.images[cam]
+        assert image is not None
+        whole = np.array([[0, 0, image.shape[1], image.shape[0]]])
+        return frame.cache.get(
+            (*self._cache_key, "whole_boxes", cam),
+            lambda: self._search_regions(frame, cam, whole, "whole"),
+        )
+
+    def epipolar_boxes(self, frame: Frame, src: int, boxes: np.ndarray, dst: int) -> np.ndarray:
+        """``(K, 4)`` faces of camera ``dst`` where the faces ``boxes`` of camera ``src`` can be
+        (:func:`~cuetrack.vision.budgeted_search.epipolar_window`)."""
+        grey = frame_grey(frame, dst)
+        assert self.rig is not None and grey is not None
+        items: list[SearchItem] = []
+        for box in np.asarray(boxes).reshape(-1, 4)[: self.config.max_faces_per_camera]:
+            item = epipolar_window(self.rig, src, box, dst, self.config, grey.shape)
+            if item is not None:
+                items.append(item)
+        return search_items(self.detector, grey, items)
+
+    def with_others(self, frame: Frame, primary: int, boxes: np.ndarray) -> list[np.ndarray | None]:
+        """Per camera: ``boxes`` in ``primary``, the epipolar search's in the others."""
+        out: list[np.ndarray | None] = []
+        for cam, image in enumerate(frame.images):
+            if image is None:
+                out.append(None)
+            elif cam == primary:
+                out.append(boxes)
+            else:
+                out.append(self.epipolar_boxes(frame, primary, boxes, cam))
+        return out
+
+    def _budgeted(self, frame: Frame) -> list[np.ndarray | None]:
+        p = self.primary(frame)
+        if p is None:
+            return [None for _ in frame.images]
+        return self.with_others(frame, p, self.region_boxes(frame, p))
 
     def skin_boxes(self, frame: Frame) -> list[np.ndarray | None]:
         """Skin-region boxes per camera (Sec. 6 steps 1-3, without the face detector); cached.

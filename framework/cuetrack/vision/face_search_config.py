@@ -46,6 +46,20 @@ class FaceSearchConfig:
     max_detect_width : int
         Images wider than this are searched downscaled to this width (boxes are returned in full
         image pixels); 0: always at full size.
+    search_budget_px : int
+        The face search of one frame (no prediction) searches one camera in full, in turn, and
+        the others only along the epipolar segments of its boxes
+        (:mod:`cuetrack.vision.budgeted_search`); of the first camera's regions it searches at
+        most this many pixels (at the size searched) per frame, going on from there on the next
+        frame. 0: every camera's regions in full in every frame (the paper's search).
+    search_tile_px, search_overlap_px : int
+        Regions larger than ``search_tile_px + search_overlap_px`` are searched in tiles of that
+        side overlapping by ``search_overlap_px`` (every face up to that wide lies whole in one
+        tile), plus the region reduced for larger faces.
+    skin_roi_scale : float
+        With a budget, the skin regions of the first camera come from its skin map at this scale
+        (the blobs of a face are tens of pixels wide; the map and its connected components cost
+        a quarter at half size).
     max_faces_per_camera : int
         Only the largest this-many boxes of a camera take part in the matching (bounds the
         combinations at ``(max_faces_per_camera + 1) ** C``).
@@ -92,6 +106,10 @@ class FaceSearchConfig:
     equalise: bool = False
     roi_pad: float = 0.75
     max_detect_width: int = 640
+    search_budget_px: int = 40000
+    search_tile_px: int = 160
+    search_overlap_px: int = 64
+    skin_roi_scale: float = 0.5
     max_faces_per_camera: int = 6
     max_reprojection_error: float = 0.3
     min_depth: float = 0.2

@@ -29,7 +29,7 @@ import numpy as np
 
 from cuetrack.geometry.rig import Rig
 from cuetrack.interfaces import Frame
-from cuetrack.vision.face_search import FaceMatch, FaceSearch, valid_matches
+from cuetrack.vision.face_search import FaceMatch, FaceSearch, frame_grey, valid_matches
 from cuetrack.vision.face_search_config import FaceSearchConfig
 from cuetrack.vision.faces import DUPLICATE_IOU, box_iou, search_reduced
 
@@ -71,6 +71,11 @@ class GuidedFaceSearch:
     near_face_px : int
         The near search resizes its window so that the expected face is this wide (pixels; the
         default frontal cascade's windows start at 24 pixels, 0.6 of 40).
+    rig : Rig, optional
+        With a rig and ``config.search_budget_px > 0`` the searches without a prediction fit a
+        frame (:mod:`cuetrack.vision.budgeted_search`): :meth:`full` and :meth:`union` search
+        one camera in turn within the budget (its skin regions, then its whole image where they
+        hold no face) and the other cameras along the epipolar segments of its boxes.
     """
 
     def __init__(
@@ -79,9 +84,10 @@ class GuidedFaceSearch:
         skin_model: Any = None,
         whole_image_fallback: bool = True,
         near_face_px: int = 56,
+        rig: Rig | None = None,
     ) -> None:
         self.config = config
-        self.gated = FaceSearch(config, skin_model=skin_model)
+        self.gated = FaceSearch(config, skin_model=skin_model, rig=rig)
         self.detector = self.gated.detector
         self.whole_image_fallback = bool(whole_image_fallback) and config.use_skin_roi
         self.near_face_px = int(near_face_px)
@@ -103,6 +109,8 @@ class GuidedFaceSearch:
         image = frame.images[cam]
         if image is None:
             return np.zeros((0, 4), np.int32)
+        if self.gated.budgeted:
+            return self.gated.whole_boxes(frame, cam)
         width = image.shape[1]
         scale = 1.0
         if 0 < self.config.max_detect_width < width:
@@ -142,7 +150,9 @@ class GuidedFaceSearch:
         if x1 - x0 < NEAR_SIZE_RANGE[0] * width or y1 - y0 < NEAR_SIZE_RANGE[0] * width:
             return empty  # the window is (nearly) outside the image
         scale = min(1.0, self.near_face_px / width)
-        crop = self.detector.grey(image[y0:y1, x0:x1])
+        grey = frame_grey(frame, cam)
+        assert grey is not None
+        crop = grey[y0:y1, x0:x1]
         if scale < 1.0:
             crop = cv2.resize(crop, None, fx=scale, fy=scale, interpolation=cv2.INTER_AREA)
         min_side = max(self.config.min_size, int(np.floor(NEAR_SIZE_RANGE[0] * width * scale)))
@@ -167,6 +177,14 @@ class GuidedFaceSearch:
         gated = self.gated.boxes(frame)
         if not self.whole_image_fallback:
             return gated
+        if self.gated.budgeted:
+            p = self.gated.primary(frame)
+            if p is None or len(gated[p]):  # type: ignore[arg-type]
+                return gated
+            key = ("budgeted_full", *self._whole_key, id(self))
+            return frame.cache.get(
+                key, lambda: self.gated.with_others(frame, p, self.gated.whole_boxes(frame, p))
+            )
         out: list[np.ndarray | None] = []
         for cam, boxes in enumerate(gated):
             if boxes is not None and len(boxes) == 0:
@@ -184,6 +202,19 @@ class GuidedFaceSearch:
         face is still among these.
         """
         gated = self.gated.boxes(frame)
+        if self.gated.budgeted and self.whole_image_fallback:
+            p = self.gated.primary(frame)
+            if p is None:
+                return gated
+
+            def compute() -> list[np.ndarray | None]:
+                assert p is not None
+                both = add_new_boxes(
+                    self.gated.region_boxes(frame, p), self.gated.whole_boxes(frame, p)
+                )
+                return self.gated.with_others(frame, p, both)
+
+            return frame.cache.get(("budgeted_union", *self._whole_key, id(self)), compute)
         out: list[np.ndarray | None] = []
         for cam, boxes in enumerate(gated):
             if boxes is not None and self.whole_image_fallback:

@@ -95,7 +95,9 @@ class FaceDetectionInitialiser:
         self.params = params
         if skin_model is None:  # the skin plugin's shipped model
             skin_model = default_skin_model()
-        self.search = FaceSearch(FaceSearchConfig.from_params(params), skin_model=skin_model)
+        self.search = FaceSearch(
+            FaceSearchConfig.from_params(params), skin_model=skin_model, rig=rig
+        )
         self.last_match: FaceMatch | None = None
 
     def detect(self, frame: Frame) -> FaceMatch | None:

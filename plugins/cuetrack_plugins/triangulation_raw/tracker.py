@@ -47,7 +47,10 @@ class TriangulationRawTracker:
         if skin_model is None:  # the skin plugin's shipped model
             skin_model = default_skin_model()
         self.search = GuidedFaceSearch(
-            self.config, skin_model=skin_model, whole_image_fallback=params.whole_image_fallback
+            self.config,
+            skin_model=skin_model,
+            whole_image_fallback=params.whole_image_fallback,
+            rig=rig,
         )
         self.reset()
 
