@@ -106,7 +106,7 @@ class FaceSearchConfig:
     equalise: bool = False
     roi_pad: float = 0.75
     max_detect_width: int = 640
-    search_budget_px: int = 40000
+    search_budget_px: int = 80000
     search_tile_px: int = 160
     search_overlap_px: int = 64
     skin_roi_scale: float = 0.5
