@@ -157,7 +157,11 @@ def scene_folder(family: str, seed: int, width: int, height: int) -> Path:
     from cuetrack.sim.families import family_config, split_of
     from cuetrack.sim.sequence import ensure_config_sequence
 
-    if split_of(seed) != "dev":
+    try:
+        split = split_of(seed)
+    except ValueError:
+        split = "none"
+    if split != "dev":
         raise SystemExit(f"bench_end_to_end: scene seed {seed} is not a development seed (0-999)")
     return ensure_config_sequence(family_config(family, seed, width=width, height=height))
 
