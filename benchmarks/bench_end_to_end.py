@@ -166,8 +166,8 @@ def scene_folder(family: str, seed: int, width: int, height: int) -> Path:
     return ensure_config_sequence(family_config(family, seed, width=width, height=height))
 
 
-def compose_track_config(tracker: str) -> Any:
-    """The ``cuetrack-track tracker=NAME`` config (every other key at its default)."""
+def compose_track_config(tracker: str, overrides: list[str] = ()) -> Any:  # type: ignore[assignment]
+    """The ``cuetrack-track tracker=NAME`` config with ``overrides`` (``KEY=VALUE``)."""
     from hydra import compose, initialize_config_module
     from hydra.core.global_hydra import GlobalHydra
 
@@ -177,7 +177,7 @@ def compose_track_config(tracker: str) -> Any:
     if GlobalHydra.instance().is_initialized():
         GlobalHydra.instance().clear()
     with initialize_config_module(config_module="cuetrack.conf", version_base="1.3"):
-        return compose(config_name="track", overrides=[f"tracker={tracker}"])
+        return compose(config_name="track", overrides=[f"tracker={tracker}", *overrides])
 
 
 def timed_frames(source: Any, record: Callable[[tuple[float, float]], None]) -> Iterator[Any]:
@@ -311,6 +311,11 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--frames", type=int, default=None, help="at most this many a scene")
     parser.add_argument("--size", default="640x480", help="image size WIDTHxHEIGHT")
     parser.add_argument("--json", default=None, help="also write every row to this file")
+    parser.add_argument(
+        "--set", action="append", default=[], metavar="KEY=VALUE",
+        help="a config override as cuetrack-track takes it (repeatable), e.g. "
+        "tracker.search_budget_px=80000",
+    )  # fmt: skip
     args = parser.parse_args(argv)
     cv2.setNumThreads(1)
     try:
@@ -323,6 +328,8 @@ def main(argv: list[str] | None = None) -> None:
     trackers, families = parse_list(args.trackers), parse_list(args.families)
 
     print(machine_line())
+    if args.set:
+        print("overrides: " + " ".join(args.set))
     scenes = [(f, s, scene_folder(f, s, width, height)) for f in families for s in seeds]
     print(
         f"scenes (development split, {width}x{height}, two cameras): "
@@ -330,7 +337,7 @@ def main(argv: list[str] | None = None) -> None:
     )
     summaries, kinds = [], []
     for name in trackers:
-        cfg = compose_track_config(name)
+        cfg = compose_track_config(name, args.set)
         records: list[FrameRecord] = []
         wall = cpu = 0.0
         for _, _, folder in scenes:

@@ -36,6 +36,9 @@ CASCADE_BASE_PX = 24
 #: primary box implies there (box widths of one face jitter by about 10 %; the depths of the
 #: segment's ends differ).
 SIZE_RANGE = (0.6, 1.6)
+#: The window is reduced so that the face expected in it is about this wide (pixels): smaller is
+#: faster and less precise (the baseline's ``near_face_px``: 56 gave the most precise boxes).
+EXPECTED_FACE_PX = 56
 #: Depths sampled along the epipolar segment (its projection bends with lens distortion).
 SEGMENT_SAMPLES = 9
 
@@ -162,8 +165,8 @@ def epipolar_window(
     between the depths at which the box's metric width lies within ``min/max_face_width`` and
     ``min/max_depth``; the window holds the projections into ``dst`` padded by the largest
     expected face and the matching's reprojection tolerance, searched for faces of
-    :data:`SIZE_RANGE` times the width each depth gives there, reduced so that the smallest is
-    about the cascade's base size. ``shape`` is ``dst``'s image shape.
+    :data:`SIZE_RANGE` times the width each depth gives there, reduced so that the expected face
+    is about :data:`EXPECTED_FACE_PX` wide. ``shape`` is ``dst``'s image shape.
     """
     from cuetrack.vision.face_search import eye_points, normalised_widths
 
@@ -196,7 +199,7 @@ def epipolar_window(
     if x1 - x0 < min_side or y1 - y0 < min_side:
         return None
     max_side = int(np.ceil(SIZE_RANGE[1] * w_max))
-    scale = min(1.0, CASCADE_BASE_PX / max(min_side, 1))
+    scale = min(1.0, EXPECTED_FACE_PX / float(np.median(widths)))
     return SearchItem(x0, y0, x1 - x0, y1 - y0, scale, min_side, max_side)
 
 

@@ -468,7 +468,11 @@ class FaceSearch:
         items = region_items(rects, self.config, self._image_scale(image))
         if not items:
             return np.zeros((0, 4), np.int32)
-        chosen = self.rotation.take((mode, cam), items, self.config.search_budget_px)
+        # One budget per camera and frame, shared by its skin-region and whole-image searches.
+        spent = frame.cache.get(("face_search_spent", id(self)), dict)
+        left = max(self.config.search_budget_px - spent.get(cam, 0.0), 1.0)
+        chosen = self.rotation.take((mode, cam), items, left)
+        spent[cam] = spent.get(cam, 0.0) + sum(it.cost for it in chosen)
         return search_items(self.detector, grey, chosen)
 
     def primary(self, frame: Frame) -> int | None:

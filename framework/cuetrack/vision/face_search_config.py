@@ -51,7 +51,11 @@ class FaceSearchConfig:
         the others only along the epipolar segments of its boxes
         (:mod:`cuetrack.vision.budgeted_search`); of the first camera's regions it searches at
         most this many pixels (at the size searched) per frame, going on from there on the next
-        frame. 0: every camera's regions in full in every frame (the paper's search).
+        frame. 0 (the default): every camera's regions in full in every frame (the paper's
+        search). On development family scenes 80,000 took the detection phase from 98 to 15 ms
+        of CPU per frame while the share of frontal frames whose face was found and matched in
+        both views fell from 24 % to 16 % (docs/explanation/performance.md): a face is found a
+        few frames later, which a tracker that keeps its track can afford.
     search_tile_px, search_overlap_px : int
         Regions larger than ``search_tile_px + search_overlap_px`` are searched in tiles of that
         side overlapping by ``search_overlap_px`` (every face up to that wide lies whole in one
@@ -106,7 +110,7 @@ class FaceSearchConfig:
     equalise: bool = False
     roi_pad: float = 0.75
     max_detect_width: int = 640
-    search_budget_px: int = 80000
+    search_budget_px: int = 0
     search_tile_px: int = 160
     search_overlap_px: int = 64
     skin_roi_scale: float = 0.5

@@ -147,8 +147,16 @@ class TriangulationKalmanTracker:
         assert self._kf is not None
         position = self._kf.x[:3, 0]
         cov = self._kf.P[:3, :3]
-        centres, _, _ = self.rig.project(position[None])
-        spread = float(np.sqrt(max(np.linalg.eigvalsh(cov)[-1], 0.0)))
+        # Three standard deviations along each principal axis of the position's covariance,
+        # projected: the image spread per camera (the depth axis, the longest after a start,
+        # moves a face little in the image).
+        values, vectors = np.linalg.eigh(cov)
+        offsets = (3.0 * np.sqrt(np.maximum(values, 0.0)) * vectors).T  # (3, 3) rows
+        points = np.concatenate([position[None], position + offsets, position - offsets])
+        projected, _, _ = self.rig.project(points)  # (C, 7, 2)
+        centres = projected[:, :1]
+        distances = np.linalg.norm(projected[:, 1:] - projected[:, :1], axis=2)  # (C, 6)
+        image_spread = np.nan_to_num(np.fmax.reduce(distances, axis=1), nan=0.0)
         out_c, out_w, out_h = [], [], []
         for c, cam in enumerate(self.rig.cameras):
             depth = float(self.rig.to_camera(position[None], c)[0, 2])
@@ -160,7 +168,7 @@ class TriangulationKalmanTracker:
             width = 2.0 * self._radius * cam.focal / depth  # box width ~ head diameter
             out_c.append(centres[c, 0])
             out_w.append(width)
-            out_h.append(self.params.near_extent * width + 3.0 * spread * cam.focal / depth)
+            out_h.append(self.params.near_extent * width + float(image_spread[c]))
         return out_c, out_w, out_h
 
     def _gated(

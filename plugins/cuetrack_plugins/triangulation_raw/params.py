@@ -26,6 +26,11 @@ class TriangulationRawParams(FaceSearchConfig, _TrackerName):
         Search the whole image of a camera where the skin-gated search finds no face, and add
         the whole images' boxes when the boxes found give no consistent face (as
         ``triangulation_kalman``). False: the paper's skin-gated search alone.
+    search_budget_px : int
+        0 here (every camera searched in full in every frame): this tracker has no memory, so a
+        search spread over frames would lose the faces of the frames it skips. A positive
+        budget makes it fit a frame as ``triangulation_kalman`` does, at that cost.
     """
 
     whole_image_fallback: bool = True
+    search_budget_px: int = 0

@@ -91,7 +91,8 @@ def test_epipolar_window_holds_the_face_in_the_other_camera_at_its_size(stereo):
         assert item.x <= x <= item.x + item.w and item.y <= y <= item.y + item.h
         assert item.min_side <= widths[1, 0] <= item.max_side
         assert item.h < 3 * widths[1, 0] + 2  # a band along the epipolar line, not the image
-        assert item.min_side * item.scale <= 24.5  # the smallest face near the cascade's base
+        # Reduced so that the expected face is about EXPECTED_FACE_PX wide (or not at all).
+        assert item.scale == 1.0 or widths[1, 0] * item.scale == pytest.approx(56, rel=0.3)
     # A box too small for any plausible face at any allowed depth: no window.
     assert epipolar_window(stereo, 0, np.array([300, 200, 2, 2]), 1, config, (480, 640)) is None
 
