@@ -7,6 +7,12 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import settings
+
+# Property tests draw the same examples every run (a failure in CI reproduces anywhere); their
+# settings decorators add to this profile.
+settings.register_profile("cuetrack", derandomize=True, database=None)
+settings.load_profile("cuetrack")
 
 REPO = Path(__file__).resolve().parents[1]
 SHARED_DATA = Path(os.environ.get("CUETRACK_SHARED_DATA", REPO.parent / "shared" / "data"))

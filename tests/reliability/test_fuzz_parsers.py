@@ -28,6 +28,7 @@ from cuetrack.io.tracks import read_tracks
 FUZZ = settings(
     max_examples=60,
     deadline=None,
+    derandomize=True,  # the same examples every run: a CI failure can be reproduced
     database=None,  # nothing written into the working tree
     suppress_health_check=[HealthCheck.too_slow],
 )
@@ -114,7 +115,8 @@ def mutated_calibration(draw) -> str:
         value = entries.get(key)
         if kind == "drop":
             entries.pop(key, None)
-        elif kind == "number" and isinstance(value, tuple):
+        elif kind == "number" and isinstance(value, tuple) and value[2]:
+            # (a "shape" mutation before may have left no data to mutate)
             rows, cols, data = value
             data = list(data)
             data[draw(st.integers(0, len(data) - 1))] = draw(odd_numbers)
