@@ -28,7 +28,7 @@ import numpy as np
 
 from cuetrack.geometry.rig import Rig
 from cuetrack.vision.face_search_config import FaceSearchConfig
-from cuetrack.vision.faces import FaceDetector, merge_duplicates
+from cuetrack.vision.faces import FaceBoxDetector, merge_duplicates
 
 #: The default frontal cascade's window side (pixels): its smallest face.
 CASCADE_BASE_PX = 24
@@ -111,11 +111,14 @@ def region_items(
     return items
 
 
-def search_items(detector: FaceDetector, grey: np.ndarray, items: list[SearchItem]) -> np.ndarray:
-    """``(K, 4) int32`` faces of the items in one grey image, duplicates merged, largest first."""
+def search_items(
+    detector: FaceBoxDetector, image: np.ndarray, items: list[SearchItem]
+) -> np.ndarray:
+    """``(K, 4) int32`` faces of the items in one image (as the detector reads it: grey or
+    BGR), duplicates merged, largest first."""
     found = []
     for it in items:
-        crop = grey[it.y : it.y + it.h, it.x : it.x + it.w]
+        crop = image[it.y : it.y + it.h, it.x : it.x + it.w]
         if it.scale < 1.0:
             crop = cv2.resize(crop, None, fx=it.scale, fy=it.scale, interpolation=cv2.INTER_AREA)
         min_side = max(CASCADE_BASE_PX, int(np.floor(it.min_side * it.scale)))

@@ -33,8 +33,9 @@ from cuetrack.vision.budgeted_search import (
     region_items,
     search_items,
 )
+from cuetrack.vision.detectors import make_face_detector
 from cuetrack.vision.face_search_config import FaceSearchConfig
-from cuetrack.vision.faces import FaceDetector, pad_boxes, search_reduced
+from cuetrack.vision.faces import FaceBoxDetector, FaceDetector, pad_boxes, search_reduced
 from cuetrack.vision.skin_model import frame_skin_probability
 from cuetrack.vision.skin_regions import faces_in_skin, skin_regions
 
@@ -351,6 +352,12 @@ def frame_grey(frame: Frame, cam: int) -> np.ndarray | None:
     return frame.cache.get(("grey", cam), lambda: FaceDetector.grey(image))
 
 
+def detector_image(frame: Frame, cam: int, detector: FaceBoxDetector) -> np.ndarray | None:
+    """Camera ``cam``'s image as ``detector`` reads it (None without an image): the BGR image
+    for a detector of colour (MTCNN), else the memoised grey (the Haar cascade)."""
+    return frame.images[cam] if detector.wants_colour else frame_grey(frame, cam)
+
+
 class FaceSearch:
     """Per-frame face boxes in every camera and their cross-camera match.
 
@@ -377,7 +384,7 @@ class FaceSearch:
         self.config = config
         self.rig = rig
         self.rotation = Rotation()
-        self.detector = FaceDetector.from_config(config)
+        self.detector = make_face_detector(config)
         if skin_model is None and config.use_skin_roi:
             raise ValueError("FaceSearch: use_skin_roi needs a skin_model")
         self.skin_model = skin_model
@@ -385,7 +392,7 @@ class FaceSearch:
         # Everything the boxes depend on: frames are shared between components via the cache.
         self._cache_key = (
             "face_boxes", c.use_skin_roi, c.skin_threshold, c.skin_min_area, c.skin_pad,
-            c.cascade, c.scale_factor, c.min_neighbors, c.min_size, c.max_size, c.equalise,
+            c.detector, c.min_confidence, c.cascade, c.scale_factor, c.min_neighbors, c.min_size, c.max_size, c.equalise,
             c.roi_pad, c.max_detect_width, id(skin_model), c.search_budget_px, c.search_tile_px,
             c.search_overlap_px, c.skin_roi_scale, id(rig),
         )  # fmt: skip
@@ -463,8 +470,8 @@ class FaceSearch:
 
     def _search_regions(self, frame: Frame, cam: int, rects: np.ndarray, mode: str) -> np.ndarray:
         """Faces in the regions ``rects`` of camera ``cam``, within the frame's budget."""
-        image, grey = frame.images[cam], frame_grey(frame, cam)
-        assert image is not None and grey is not None
+        image, pixels = frame.images[cam], detector_image(frame, cam, self.detector)
+        assert image is not None and pixels is not None
         items = region_items(rects, self.config, self._image_scale(image))
         if not items:
             return np.zeros((0, 4), np.int32)
@@ -473,7 +480,7 @@ class FaceSearch:
         left = max(self.config.search_budget_px - spent.get(cam, 0.0), 1.0)
         chosen = self.rotation.take((mode, cam), items, left)
         spent[cam] = spent.get(cam, 0.0) + sum(it.cost for it in chosen)
-        return search_items(self.detector, grey, chosen)
+        return search_items(self.detector, pixels, chosen)
 
     def primary(self, frame: Frame) -> int | None:
         """The camera searched in full on ``frame`` (in turn), None without images."""
@@ -505,14 +512,14 @@ class FaceSearch:
     def epipolar_boxes(self, frame: Frame, src: int, boxes: np.ndarray, dst: int) -> np.ndarray:
         """``(K, 4)`` faces of camera ``dst`` where the faces ``boxes`` of camera ``src`` can be
         (:func:`~cuetrack.vision.budgeted_search.epipolar_window`)."""
-        grey = frame_grey(frame, dst)
-        assert self.rig is not None and grey is not None
+        pixels = detector_image(frame, dst, self.detector)
+        assert self.rig is not None and pixels is not None
         items: list[SearchItem] = []
         for box in np.asarray(boxes).reshape(-1, 4)[: self.config.max_faces_per_camera]:
-            item = epipolar_window(self.rig, src, box, dst, self.config, grey.shape)
+            item = epipolar_window(self.rig, src, box, dst, self.config, pixels.shape[:2])
             if item is not None:
                 items.append(item)
-        return search_items(self.detector, grey, items)
+        return search_items(self.detector, pixels, items)
 
     def with_others(self, frame: Frame, primary: int, boxes: np.ndarray) -> list[np.ndarray | None]:
         """Per camera: ``boxes`` in ``primary``, the epipolar search's in the others."""

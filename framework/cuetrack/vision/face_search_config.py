@@ -24,8 +24,14 @@ class FaceSearchConfig:
         Smallest skin blob (pixels) that becomes a region of interest.
     skin_pad : float
         Skin boxes grow by this fraction of their side before intersecting boxes are merged.
+    detector : str
+        The face detector: ``haar`` (OpenCV's Viola-Jones cascade, the paper's) or ``mtcnn``
+        (:mod:`cuetrack.vision.mtcnn`, three small CNNs shipped with the package; its boxes are
+        converted to the cascade's box convention).
+    min_confidence : float
+        ``mtcnn``: smallest face probability of its last stage for a box to count.
     cascade : str
-        A cascade file path, or a file name in ``cv2.data.haarcascades``.
+        ``haar``: a cascade file path, or a file name in ``cv2.data.haarcascades``.
     scale_factor : float
         Image pyramid step of ``detectMultiScale``.
     min_neighbors : int
@@ -102,6 +108,8 @@ class FaceSearchConfig:
     use_skin_roi: bool = True
     skin_min_area: int = 100
     skin_pad: float = 0.1
+    detector: str = "haar"
+    min_confidence: float = 0.9
     cascade: str = "haarcascade_frontalface_default.xml"
     scale_factor: float = 1.1
     min_neighbors: int = 4

@@ -7,9 +7,9 @@ takes those regions as boxes and maps its detections back to full-image coordina
 
 from __future__ import annotations
 
-import dataclasses
 from collections.abc import Callable
 from pathlib import Path
+from typing import Protocol
 
 import cv2
 import numpy as np
@@ -143,8 +143,62 @@ def search_reduced(
     return np.round(find(small) / scale).astype(np.int32).reshape(-1, 4)
 
 
+class FaceBoxDetector(Protocol):
+    """What the face searches need of a detector (:class:`FaceDetector`, ``MtcnnDetector``)."""
+
+    min_size: int
+    roi_pad: float
+    #: The detector reads colour: callers that crop images hand it the BGR image, not the grey.
+    wants_colour: bool
+
+    def detect(
+        self,
+        bgr: np.ndarray,
+        rois: np.ndarray | None = None,
+        min_size: int | None = None,
+        max_size: int | None = None,
+    ) -> np.ndarray:
+        """``(K, 4) int32`` Haar-convention boxes ``x, y, w, h``, largest first."""
+        ...
+
+
+def detect_in_regions(
+    image: np.ndarray,
+    rois: np.ndarray | None,
+    roi_pad: float,
+    find: Callable[[np.ndarray], np.ndarray],
+) -> np.ndarray:
+    """``find`` on the whole ``image`` or on each padded region of interest, merged.
+
+    Parameters
+    ----------
+    image : (H, W) or (H, W, 3) array, the detector's input
+    rois : (R, 4) int ``x, y, w, h``, optional
+        None searches the whole image, an empty array finds nothing.
+    roi_pad : float
+        Each region grows by this fraction of its larger side (:func:`pad_boxes`).
+    find : callable
+        ``(h, w[, 3]) array -> (K, 4) int32`` boxes in the pixels of its input.
+
+    Returns
+    -------
+    (K, 4) int32 ``x, y, w, h`` in full-image pixels, largest first, duplicates merged.
+    """
+    if rois is None:
+        boxes = find(image)
+    else:
+        height, width = image.shape[:2]
+        padded = pad_boxes(np.asarray(rois).reshape(-1, 4), roi_pad, width, height)
+        found = []
+        for x, y, w, h in padded:  # one detector run per region (a few per image)
+            hits = find(image[y : y + h, x : x + w])
+            found.append(hits + np.array([x, y, 0, 0], dtype=np.int32))
+        boxes = np.concatenate(found) if found else _empty_boxes()
+    return merge_duplicates(boxes)
+
+
 class FaceDetector:
-    """OpenCV's Viola-Jones (Haar cascade) frontal-face detector.
+    """OpenCV's Viola-Jones (Haar cascade) frontal-face detector (``detector: haar``).
 
     Parameters
     ----------
@@ -159,6 +213,8 @@ class FaceDetector:
         When this OpenCV has no ``CascadeClassifier`` or the cascade file is missing (5.x wheels).
     """
 
+    wants_colour = False
+
     def __init__(self, config: FaceSearchConfig | None = None) -> None:
         config = FaceSearchConfig() if config is None else config
         if config.scale_factor <= 1.0:
@@ -171,14 +227,6 @@ class FaceDetector:
         self.equalise = bool(config.equalise)
         self.roi_pad = float(config.roi_pad)
         self._classifier = _load_cascade(config.cascade)
-
-    @classmethod
-    def from_config(cls, config: FaceSearchConfig, roi_pad: float | None = None) -> FaceDetector:
-        """The detector a :class:`~cuetrack.vision.face_search_config.FaceSearchConfig` describes.
-
-        ``roi_pad`` overrides the config's (a caller that crops its own regions passes 0).
-        """
-        return cls(config if roi_pad is None else dataclasses.replace(config, roi_pad=roi_pad))
 
     @staticmethod
     def grey(bgr: np.ndarray) -> np.ndarray:
@@ -228,16 +276,6 @@ class FaceDetector:
         -------
         (K, 4) int32 ``x, y, w, h`` in full-image pixels, largest first.
         """
-        grey = self.grey(bgr)
-        height, width = grey.shape[:2]
-        if rois is None:
-            boxes = self._detect_grey(grey, min_size, max_size)
-        else:
-            rois = np.asarray(rois).reshape(-1, 4)
-            padded = pad_boxes(rois, self.roi_pad, width, height)
-            found = []
-            for x, y, w, h in padded:  # one cascade run per region (a few per image)
-                hits = self._detect_grey(grey[y : y + h, x : x + w], min_size, max_size)
-                found.append(hits + np.array([x, y, 0, 0], dtype=np.int32))
-            boxes = np.concatenate(found) if found else _empty_boxes()
-        return merge_duplicates(boxes)
+        return detect_in_regions(
+            self.grey(bgr), rois, self.roi_pad, lambda g: self._detect_grey(g, min_size, max_size)
+        )

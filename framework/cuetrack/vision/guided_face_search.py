@@ -29,7 +29,7 @@ import numpy as np
 
 from cuetrack.geometry.rig import Rig
 from cuetrack.interfaces import Frame
-from cuetrack.vision.face_search import FaceMatch, FaceSearch, frame_grey, valid_matches
+from cuetrack.vision.face_search import FaceMatch, FaceSearch, detector_image, valid_matches
 from cuetrack.vision.face_search_config import FaceSearchConfig
 from cuetrack.vision.faces import DUPLICATE_IOU, box_iou, search_reduced
 
@@ -93,7 +93,7 @@ class GuidedFaceSearch:
         self.near_face_px = int(near_face_px)
         c = config
         self._whole_key = (
-            "whole_image_boxes", c.cascade, c.scale_factor, c.min_neighbors, c.min_size,
+            "whole_image_boxes", c.detector, c.min_confidence, c.cascade, c.scale_factor, c.min_neighbors, c.min_size,
             c.max_size, c.equalise,
         )  # fmt: skip
 
@@ -150,9 +150,9 @@ class GuidedFaceSearch:
         if x1 - x0 < NEAR_SIZE_RANGE[0] * width or y1 - y0 < NEAR_SIZE_RANGE[0] * width:
             return empty  # the window is (nearly) outside the image
         scale = min(1.0, self.near_face_px / width)
-        grey = frame_grey(frame, cam)
-        assert grey is not None
-        crop = grey[y0:y1, x0:x1]
+        pixels = detector_image(frame, cam, self.detector)
+        assert pixels is not None
+        crop = pixels[y0:y1, x0:x1]
         if scale < 1.0:
             crop = cv2.resize(crop, None, fx=scale, fy=scale, interpolation=cv2.INTER_AREA)
         min_side = max(self.config.min_size, int(np.floor(NEAR_SIZE_RANGE[0] * width * scale)))

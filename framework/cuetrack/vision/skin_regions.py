@@ -11,7 +11,7 @@ from typing import Protocol
 import cv2
 import numpy as np
 
-from cuetrack.vision.faces import FaceDetector, pad_boxes
+from cuetrack.vision.faces import FaceBoxDetector, pad_boxes
 
 
 class SkinMasker(Protocol):
@@ -109,7 +109,7 @@ def skin_regions(
 def faces_in_skin(
     bgr: np.ndarray,
     skin_mask: np.ndarray,
-    detector: FaceDetector,
+    detector: FaceBoxDetector,
     min_area: int = 100,
     pad: float = 0.1,
 ) -> np.ndarray:
@@ -125,7 +125,7 @@ def faces_in_skin(
 def find_faces(
     bgr: np.ndarray,
     skin_model: SkinMasker | None,
-    detector: FaceDetector,
+    detector: FaceBoxDetector,
     threshold: float = 0.006,
     use_skin_roi: bool = True,
     min_area: int = 100,
@@ -138,7 +138,7 @@ def find_faces(
     bgr : (H, W, 3) uint8 BGR
     skin_model : SkinModel or None
         Needed when ``use_skin_roi``.
-    detector : FaceDetector
+    detector : FaceBoxDetector
     threshold : float
         Skin probability threshold of the skin map (paper: 0.006).
     use_skin_roi : bool

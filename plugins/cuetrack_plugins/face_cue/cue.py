@@ -28,9 +28,10 @@ from cuetrack.errors import ConfigError
 from cuetrack.geometry.rig import Rig
 from cuetrack.interfaces import Frame, ParticleViews, TargetInfo
 from cuetrack.state import POSITION
+from cuetrack.vision.detectors import make_face_detector
 from cuetrack.vision.face_search import FaceMatch, match_faces
 from cuetrack.vision.face_search_config import FaceSearchConfig
-from cuetrack.vision.faces import FaceDetector, search_reduced
+from cuetrack.vision.faces import search_reduced
 from cuetrack_plugins.face_cue.params import FaceCueParams
 
 
@@ -84,9 +85,7 @@ class FaceDetectionCue:
         self.rig = rig
         self.params = params
         self.config = FaceSearchConfig.from_params(params)
-        self.detector = FaceDetector.from_config(
-            self.config, roi_pad=0.0
-        )  # it crops its own region
+        self.detector = make_face_detector(self.config, roi_pad=0.0)  # it crops its own region
         self._steps = 0
         self.last_match: FaceMatch | None = None
 

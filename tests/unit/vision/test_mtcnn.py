@@ -1,0 +1,141 @@
+"""MtcnnDetector: the shipped ONNX networks on real photos, its boxes in the Haar convention."""
+
+from __future__ import annotations
+
+import xml.etree.ElementTree as ET
+from pathlib import Path
+
+import cv2
+import numpy as np
+import pytest
+
+from cuetrack.errors import ConfigError
+from cuetrack.vision.detectors import make_face_detector
+from cuetrack.vision.face_paste import textured_background
+from cuetrack.vision.face_search_config import FaceSearchConfig
+from cuetrack.vision.faces import FaceDetector, box_iou
+from cuetrack.vision.mtcnn import MODEL_DIR, MtcnnDetector, haar_boxes
+
+ASSET_FACE = Path(__file__).parents[3] / "framework" / "cuetrack" / "sim" / "assets" / "face.png"
+
+
+@pytest.fixture(scope="module")
+def mtcnn() -> MtcnnDetector:
+    return MtcnnDetector()
+
+
+def _annotations(xml_path):
+    """(file, (K, 4) boxes) of a dlib imglab XML file."""
+    for image in ET.parse(xml_path).getroot().iter("image"):
+        boxes = np.array(
+            [[int(b.get(k)) for k in ("left", "top", "width", "height")] for b in image.iter("box")]
+        ).reshape(-1, 4)
+        yield xml_path.parent / image.get("file"), boxes
+
+
+def _face_scene(scale: float = 1.0) -> tuple[np.ndarray, tuple[float, float]]:
+    """The shipped public-domain face crop on a textured background: image and face centre."""
+    face = cv2.imread(str(ASSET_FACE))
+    if scale != 1.0:
+        face = cv2.resize(face, None, fx=scale, fy=scale, interpolation=cv2.INTER_AREA)
+    image = textured_background(360, 480, np.random.default_rng(3))
+    y, x = 100, 200
+    image[y : y + face.shape[0], x : x + face.shape[1]] = face
+    return image, (x + face.shape[1] / 2, y + face.shape[0] / 2)
+
+
+def test_models_ship_with_the_package():
+    names = sorted(p.name for p in MODEL_DIR.iterdir())
+    assert {"pnet.onnx", "rnet.onnx", "onet.onnx", "LICENSE", "NOTICE"} <= set(names)
+
+
+def test_finds_the_shipped_face_and_nothing_on_texture(mtcnn):
+    image, (cx, cy) = _face_scene()
+    boxes = mtcnn.detect(image)
+    assert boxes.dtype == np.int32 and boxes.shape == (1, 4)
+    x, y, w, h = boxes[0]
+    assert w == h  # Haar convention: square boxes
+    assert abs(x + w / 2 - cx) < 0.15 * w and abs(y + h / 2 - cy) < 0.25 * w
+    empty = textured_background(360, 480, np.random.default_rng(4))
+    assert mtcnn.detect(empty).shape == (0, 4)
+
+
+def test_size_limits_and_regions(mtcnn):
+    image, (cx, cy) = _face_scene()
+    w = mtcnn.detect(image)[0, 2]
+    assert mtcnn.detect(image, min_size=int(w * 1.5)).shape == (0, 4)
+    assert mtcnn.detect(image, max_size=int(w * 0.6)).shape == (0, 4)
+    inside = np.array([[int(cx) - 30, int(cy) - 30, 60, 60]])  # padded by roi_pad around it
+    far = np.array([[0, 300, 40, 40]])
+    assert mtcnn.detect(image, rois=inside).shape == (1, 4)
+    assert mtcnn.detect(image, rois=far).shape == (0, 4)
+    assert mtcnn.detect(image, rois=np.zeros((0, 4))).shape == (0, 4)
+
+
+def test_grey_input_is_read(mtcnn):
+    image, _ = _face_scene()
+    assert mtcnn.detect(cv2.cvtColor(image, cv2.COLOR_BGR2GRAY)).shape == (1, 4)
+
+
+def test_haar_boxes_convention():
+    corners = np.array([[10.0, 20.0, 49.0, 73.0]])  # 40 x 54 pixels
+    x, y, w, h = haar_boxes(corners)[0]
+    assert w == pytest.approx(1.10 * np.sqrt(40 * 54)) and w == h
+    assert x + w / 2 == pytest.approx(30.0) and y + h / 2 == pytest.approx(47.0)
+
+
+def test_factory_names_the_detector():
+    assert isinstance(make_face_detector(FaceSearchConfig()), FaceDetector)
+    assert isinstance(make_face_detector(FaceSearchConfig(detector="mtcnn")), MtcnnDetector)
+    assert make_face_detector(FaceSearchConfig(detector="mtcnn"), roi_pad=0.0).roi_pad == 0.0
+    with pytest.raises(ConfigError) as err:
+        make_face_detector(FaceSearchConfig(detector="yolo"))
+    assert "detector='yolo'" in str(err.value) and "mtcnn" in str(err.value)
+    assert "\n" not in str(err.value)
+
+
+def test_dlib_faces_recall_beats_the_cascade(shared_data, mtcnn):
+    """Measured: MTCNN 25/25 (testing) + 17/18 (training), no false box; Haar 25 + 14, 3 false."""
+    found = {"mtcnn": 0, "haar": 0}
+    false_pos = {"mtcnn": 0, "haar": 0}
+    total = 0
+    haar = FaceDetector()
+    for name in ("testing.xml", "training.xml"):
+        for path, truth in _annotations(shared_data / "dlib_faces" / name):
+            image = cv2.imread(str(path))
+            total += truth.shape[0]
+            for key, det in (("mtcnn", mtcnn), ("haar", haar)):
+                iou = box_iou(truth, det.detect(image))
+                found[key] += int(np.sum(iou.max(axis=1, initial=0.0) > 0.3))
+                false_pos[key] += int(np.sum(iou.max(axis=0, initial=0.0) <= 0.3))
+    assert total == 43
+    assert found["mtcnn"] >= 41 and false_pos["mtcnn"] <= 1
+    assert found["mtcnn"] >= found["haar"]
+
+
+def test_boxes_agree_with_the_cascade(shared_data, mtcnn):
+    """The conversion to the Haar convention: where both find a face, the boxes agree on average
+    (measured over the 66 such faces of the shared photos: size ratio 1.00, sd 0.09)."""
+    haar = FaceDetector()
+    ratios, offsets = [], []
+    paths = sorted((shared_data / "dlib_faces").glob("*.jpg")) + sorted(
+        (shared_data / "faces").iterdir()
+    )
+    for path in paths:
+        image = cv2.imread(str(path))
+        if image is None:
+            continue
+        found = mtcnn.detect(image)
+        for hx, hy, hw, _ in haar.detect(image):
+            centre = np.array([hx + hw / 2, hy + hw / 2])
+            if found.shape[0] == 0:
+                continue
+            mc = found[:, :2] + found[:, 2:] / 2
+            j = int(np.argmin(np.linalg.norm(mc - centre, axis=1)))
+            if np.linalg.norm(mc[j] - centre) < 0.3 * hw:
+                ratios.append(found[j, 2] / hw)
+                offsets.append((mc[j] - centre) / hw)
+    ratios_arr, offsets_arr = np.array(ratios), np.array(offsets)
+    assert len(ratios_arr) >= 40
+    assert abs(np.mean(ratios_arr) - 1.0) < 0.05 and np.all(np.abs(ratios_arr - 1.0) < 0.35)
+    assert np.all(np.abs(np.mean(offsets_arr, axis=0)) < 0.05)
