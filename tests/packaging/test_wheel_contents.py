@@ -47,6 +47,20 @@ def test_wheel_has_every_module_and_config(wheel_names):
     assert not missing, f"missing from the wheel: {missing}"
 
 
+def test_wheel_has_the_data_files(wheel_names):
+    """The face detector's networks and the simulator's face photos: no download at run time."""
+    root = REPO / "framework" / "cuetrack"
+    expected = {
+        f"cuetrack/{path.relative_to(root).as_posix()}"
+        for folder in (root / "vision" / "models", root / "sim" / "assets")
+        for path in folder.rglob("*")
+        if path.is_file()
+    }
+    assert {"cuetrack/vision/models/mtcnn/pnet.onnx", "cuetrack/sim/assets/face.png"} <= expected
+    missing = sorted(expected - wheel_names)
+    assert not missing, f"missing from the wheel: {missing}"
+
+
 def test_wheel_has_no_generic_top_level(wheel_names):
     tops = {name.split("/")[0] for name in wheel_names if not name.endswith(".dist-info")}
     tops = {t for t in tops if not t.endswith(".dist-info")}

@@ -147,9 +147,11 @@ def mtcnn_faces(
     while min(height, width) * first * PYRAMID_STEP ** len(scales) >= CELL:
         scales.append(first * PYRAMID_STEP ** len(scales))
     proposals = []
+    level = rgb
     for scale in scales:  # stage 1: P-Net over every pyramid level
         w_s, h_s = int(np.ceil(width * scale)), int(np.ceil(height * scale))
-        level = cv2.resize(rgb, (w_s, h_s), interpolation=cv2.INTER_AREA)
+        # Each level from the one before (a fifth of the pixels to read of resizing the image).
+        level = cv2.resize(level, (w_s, h_s), interpolation=cv2.INTER_AREA)
         blob = ((level.astype(np.float32) - 127.5) * 0.0078125).transpose(1, 0, 2)[None]
         nets.pnet.setInput(blob)
         offsets, prob = nets.pnet.forward(["conv2d_4", "softmax"])
