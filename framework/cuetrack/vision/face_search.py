@@ -392,7 +392,7 @@ class FaceSearch:
         # Everything the boxes depend on: frames are shared between components via the cache.
         self._cache_key = (
             "face_boxes", c.use_skin_roi, c.skin_threshold, c.skin_min_area, c.skin_pad,
-            c.detector, c.min_confidence, c.cascade, c.scale_factor, c.min_neighbors, c.min_size, c.max_size, c.equalise,
+            c.detector, c.min_confidence, c.local_contrast, c.cascade, c.scale_factor, c.min_neighbors, c.min_size, c.max_size, c.equalise,
             c.roi_pad, c.max_detect_width, id(skin_model), c.search_budget_px, c.search_tile_px,
             c.search_overlap_px, c.skin_roi_scale, id(rig),
         )  # fmt: skip

@@ -19,17 +19,33 @@ class FaceSearchConfig:
     skin_threshold : float
         Skin-map threshold on ``p(S | pixel)`` (paper: 0.006).
     use_skin_roi : bool
-        Run the face detector only inside skin regions (paper); False: in the whole image.
+        Run the face detector only inside skin regions (the paper); False (the default): in the
+        whole image. A skin model that does not fit a camera's colour response hides the face
+        from the detector: on the frontal views of development family scenes (seeds 1-3 of
+        walk, occlusion, turn_away, leave_return; 212 views) the Haar cascade found 31 % of the
+        faces inside skin regions and 40 % over the whole image.
     skin_min_area : int
         Smallest skin blob (pixels) that becomes a region of interest.
     skin_pad : float
         Skin boxes grow by this fraction of their side before intersecting boxes are merged.
     detector : str
-        The face detector: ``haar`` (OpenCV's Viola-Jones cascade, the paper's) or ``mtcnn``
-        (:mod:`cuetrack.vision.mtcnn`, three small CNNs shipped with the package; its boxes are
-        converted to the cascade's box convention).
+        The face detector: ``mtcnn`` (the default; :mod:`cuetrack.vision.mtcnn`, three small CNNs
+        shipped with the package, its boxes converted to the cascade's box convention) or
+        ``haar`` (OpenCV's Viola-Jones cascade, the paper's). On the 212 frontal views above
+        MTCNN found 65 % (Haar 40 %), with no false box; on the annotated shared photos
+        (``dlib_faces``) 42 of 43 faces and no false box (Haar 39 and 3); on the real recording's
+        cameras 0 / 1 the face in both views in 74 of 111 frames (Haar in skin regions 54), with
+        5 extra boxes (16). On development family scenes (10 families x seeds 0-2), with the
+        search over the whole image, the particle filter's mean capped error went from 42.7 to
+        24.7 cm and the baseline's from 41.3 to 33.4 (docs/explanation/measured-defaults.md).
     min_confidence : float
         ``mtcnn``: smallest face probability of its last stage for a box to count.
+    local_contrast : bool
+        ``mtcnn``: equalise the luminance locally (CLAHE) before detecting, so that a dim or
+        dark-skinned face keeps its features. On 248 frontal views of 12 hard development
+        family scenes (dim light, dark skin, small faces) it took MTCNN's recall from 47 % to
+        58 %, with no false box; on ``dlib_faces`` 43 of 43 faces (42 without), on the real
+        recording's cameras 0 / 1 the face in both views in 73 of 111 frames (71).
     cascade : str
         ``haar``: a cascade file path, or a file name in ``cv2.data.haarcascades``.
     scale_factor : float
@@ -105,11 +121,12 @@ class FaceSearchConfig:
     """
 
     skin_threshold: float = 0.006
-    use_skin_roi: bool = True
+    use_skin_roi: bool = False
     skin_min_area: int = 100
     skin_pad: float = 0.1
-    detector: str = "haar"
+    detector: str = "mtcnn"
     min_confidence: float = 0.9
+    local_contrast: bool = True
     cascade: str = "haarcascade_frontalface_default.xml"
     scale_factor: float = 1.1
     min_neighbors: int = 4

@@ -93,7 +93,7 @@ class GuidedFaceSearch:
         self.near_face_px = int(near_face_px)
         c = config
         self._whole_key = (
-            "whole_image_boxes", c.detector, c.min_confidence, c.cascade, c.scale_factor, c.min_neighbors, c.min_size,
+            "whole_image_boxes", c.detector, c.min_confidence, c.local_contrast, c.cascade, c.scale_factor, c.min_neighbors, c.min_size,
             c.max_size, c.equalise,
         )  # fmt: skip
 

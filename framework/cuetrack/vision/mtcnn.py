@@ -13,7 +13,8 @@ the ``walk`` scenes and MTCNN 95-100 % (docs/explanation/measured-defaults.md).
 
 The boxes it returns are converted to the Haar cascade's box convention, which every consumer
 (the face-width plausibility test, the radius from the box, ``eye_height``) assumes: a square of
-:data:`HAAR_SIDE` times the geometric mean of MTCNN's box sides, on the same centre.
+:data:`HAAR_SIDE` times the geometric mean of MTCNN's box sides, centred by its five landmarks
+(:func:`haar_boxes`).
 """
 
 from __future__ import annotations
@@ -34,10 +35,16 @@ PYRAMID_STEP = 0.709
 STAGE_THRESHOLDS = (0.6, 0.7, 0.7)
 #: P-Net's window (pixels of a pyramid level) and its output stride.
 CELL, STRIDE = 12, 2
-#: Side of the Haar cascade's box over ``sqrt(w h)`` of MTCNN's box of the same face: 1.101
-#: (standard deviation 0.092; centres agree within 0.011 / 0.008 of the side) on the 66 faces of
-#: the shared photos (``dlib_faces``, ``faces``) that both detectors find.
-HAAR_SIDE = 1.10
+#: Side of the Haar cascade's box over ``sqrt(w h)`` of MTCNN's box of the same face: 1.087
+#: (standard deviation 0.091) on the 66 faces of the shared photos (``dlib_faces``, ``faces``)
+#: that both detectors find.
+HAAR_SIDE = 1.09
+#: On the same faces the Haar box's centre is 0.080 (sd 0.023) of MTCNN's ``sqrt(w h)`` above the
+#: mean of MTCNN's five landmarks (and 0.005 to its left, sd 0.077: the head's pose).
+LANDMARKS_BELOW_CENTRE = 0.080
+#: ``local_contrast``: OpenCV's CLAHE on the luminance, clip limit and tiles per side (its usual
+#: values; not tuned).
+CLAHE_CLIP, CLAHE_TILES = 2.0, 8
 
 
 def _nms(
@@ -123,7 +130,7 @@ class MtcnnNets:
 
 def mtcnn_faces(
     rgb: np.ndarray, min_face: float, nets: MtcnnNets | None = None
-) -> tuple[np.ndarray, np.ndarray]:
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """MTCNN's faces in one image, in MTCNN's own box convention.
 
     Parameters
@@ -138,10 +145,12 @@ def mtcnn_faces(
     -------
     boxes : (K, 4) float64 ``x1, y1, x2, y2``, 0-based inclusive corners
     scores : (K,) float64 O-Net's face probability
+    landmarks : (K, 5, 2) float64
+        Pixels of the eyes (the person's right, then left), the nose and the mouth's corners.
     """
     nets = MtcnnNets.shared() if nets is None else nets
     height, width = rgb.shape[:2]
-    empty = np.zeros((0, 4)), np.zeros(0)
+    empty = np.zeros((0, 4)), np.zeros(0), np.zeros((0, 5, 2))
     first = CELL / max(float(min_face), CELL)
     scales: list[float] = []
     while min(height, width) * first * PYRAMID_STEP ** len(scales) >= CELL:
@@ -171,13 +180,16 @@ def mtcnn_faces(
     boxes = np.fix(_square(cand[:, :4] + cand[:, 5:9] * np.hstack([size, size])))
 
     for stage, (net, side, outputs) in enumerate(
-        ((nets.rnet, 24, ["dense_2", "softmax_1"]), (nets.onet, 48, ["dense_5", "softmax_2"])),
+        (
+            (nets.rnet, 24, ["dense_2", "softmax_1"]),
+            (nets.onet, 48, ["dense_5", "softmax_2", "dense_6"]),
+        ),
         start=1,
     ):
         if boxes.shape[0] == 0:
             return empty
         net.setInput(_crops(rgb, boxes, side))
-        offsets, prob = net.forward(outputs)
+        offsets, prob, *points = net.forward(outputs)
         passed = prob[:, 1] > STAGE_THRESHOLDS[stage]
         boxes, offsets, scores = boxes[passed], offsets[passed], prob[passed, 1].astype(np.float64)
         if boxes.shape[0] == 0:
@@ -186,18 +198,39 @@ def mtcnn_faces(
             keep = _nms(boxes, scores, 0.7)
             boxes = np.fix(_square(_regress(boxes[keep], offsets[keep])))
         else:
+            # Landmarks as fractions of the box O-Net saw: x of the five, then y of the five.
+            w = boxes[:, 2:3] - boxes[:, 0:1] + 1
+            h = boxes[:, 3:4] - boxes[:, 1:2] + 1
+            fractions = points[0][passed]
+            landmarks = np.stack(
+                [boxes[:, 0:1] + fractions[:, :5] * w, boxes[:, 1:2] + fractions[:, 5:] * h],
+                axis=2,
+            )
             boxes = _regress(boxes, offsets)
             keep = _nms(boxes, scores, 0.7, by_min=True)
-            return boxes[keep], scores[keep]
+            return boxes[keep], scores[keep], landmarks[keep]
     return empty  # not reached
 
 
-def haar_boxes(boxes: np.ndarray) -> np.ndarray:
-    """``(K, 4) float64`` MTCNN corners ``x1, y1, x2, y2`` -> Haar-convention ``x, y, w, h``."""
+def haar_boxes(boxes: np.ndarray, landmarks: np.ndarray) -> np.ndarray:
+    """Haar-convention ``(K, 4) float64`` boxes ``x, y, w, h`` of MTCNN's faces.
+
+    Parameters
+    ----------
+    boxes : (K, 4) float64 MTCNN corners ``x1, y1, x2, y2``
+    landmarks : (K, 5, 2) float64 MTCNN's landmarks (pixels)
+
+    The side is :data:`HAAR_SIDE` times ``sqrt(w h)``; the centre is the landmarks' mean moved
+    up by :data:`LANDMARKS_BELOW_CENTRE` of that: the landmarks place a face more steadily than
+    the box does (two views of one face agree on its position within 0.23 px, the box centres
+    within 1.0 px).
+    """
     w = boxes[:, 2] - boxes[:, 0] + 1
     h = boxes[:, 3] - boxes[:, 1] + 1
-    side = HAAR_SIDE * np.sqrt(np.maximum(w, 0) * np.maximum(h, 0))
-    cx, cy = boxes[:, 0] + 0.5 * w, boxes[:, 1] + 0.5 * h
+    mtcnn_side = np.sqrt(np.maximum(w, 0) * np.maximum(h, 0))
+    side = HAAR_SIDE * mtcnn_side
+    centre = landmarks.mean(axis=1)
+    cx, cy = centre[:, 0], centre[:, 1] - LANDMARKS_BELOW_CENTRE * mtcnn_side
     return np.column_stack([cx - 0.5 * side, cy - 0.5 * side, side, side])
 
 
@@ -208,7 +241,7 @@ class MtcnnDetector:
     ----------
     config : FaceSearchConfig, optional
         Its detector fields: ``min_size``, ``max_size`` (Haar-convention box sides, pixels),
-        ``min_confidence`` (O-Net's face probability), ``roi_pad``.
+        ``min_confidence`` (O-Net's face probability), ``local_contrast``, ``roi_pad``.
     """
 
     wants_colour = True
@@ -220,13 +253,23 @@ class MtcnnDetector:
         self.min_confidence = float(config.min_confidence)
         self.roi_pad = float(config.roi_pad)
         self.nets = MtcnnNets.shared()
+        self._clahe = (
+            cv2.createCLAHE(clipLimit=CLAHE_CLIP, tileGridSize=(CLAHE_TILES, CLAHE_TILES))
+            if config.local_contrast
+            else None
+        )
 
-    @staticmethod
-    def prepare(bgr: np.ndarray) -> np.ndarray:
-        """The detector's input: ``(H, W, 3) uint8`` RGB (a grey image is repeated)."""
+    def prepare(self, bgr: np.ndarray) -> np.ndarray:
+        """The detector's input: ``(H, W, 3) uint8`` RGB (a grey image is repeated), its
+        luminance equalised locally with ``local_contrast``."""
+        if self._clahe is None:
+            code = cv2.COLOR_GRAY2RGB if bgr.ndim == 2 else cv2.COLOR_BGR2RGB
+            return cv2.cvtColor(bgr, code)
         if bgr.ndim == 2:
-            return cv2.cvtColor(bgr, cv2.COLOR_GRAY2RGB)
-        return cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB)
+            return cv2.cvtColor(self._clahe.apply(bgr), cv2.COLOR_GRAY2RGB)
+        lab = cv2.cvtColor(bgr, cv2.COLOR_BGR2LAB)
+        lab[:, :, 0] = self._clahe.apply(np.ascontiguousarray(lab[:, :, 0]))
+        return cv2.cvtColor(lab, cv2.COLOR_LAB2RGB)
 
     def detect_prepared(
         self, rgb: np.ndarray, min_size: int | None = None, max_size: int | None = None
@@ -236,8 +279,9 @@ class MtcnnDetector:
         max_side = self.max_size if max_size is None else int(max_size)
         if min(rgb.shape[:2]) < max(min_side, 1):
             return np.zeros((0, 4))
-        boxes, scores = mtcnn_faces(rgb, max(min_side, 1) / HAAR_SIDE, self.nets)
-        found = haar_boxes(boxes[scores >= self.min_confidence])
+        boxes, scores, landmarks = mtcnn_faces(rgb, max(min_side, 1) / HAAR_SIDE, self.nets)
+        sure = scores >= self.min_confidence
+        found = haar_boxes(boxes[sure], landmarks[sure])
         sides = found[:, 2]
         keep = sides >= min_side
         if max_side > 0:

@@ -14,7 +14,13 @@ from cuetrack.vision.detectors import make_face_detector
 from cuetrack.vision.face_paste import textured_background
 from cuetrack.vision.face_search_config import FaceSearchConfig
 from cuetrack.vision.faces import FaceDetector, box_iou
-from cuetrack.vision.mtcnn import MODEL_DIR, MtcnnDetector, haar_boxes
+from cuetrack.vision.mtcnn import (
+    HAAR_SIDE,
+    LANDMARKS_BELOW_CENTRE,
+    MODEL_DIR,
+    MtcnnDetector,
+    haar_boxes,
+)
 
 ASSET_FACE = Path(__file__).parents[3] / "framework" / "cuetrack" / "sim" / "assets" / "face.png"
 
@@ -72,6 +78,18 @@ def test_size_limits_and_regions(mtcnn):
     assert mtcnn.detect(image, rois=np.zeros((0, 4))).shape == (0, 4)
 
 
+def test_local_contrast_finds_a_dim_face(mtcnn):
+    """A small face at a tenth of its brightness: found with the luminance equalised locally
+    (the default), lost without."""
+    image, (cx, _) = _face_scene(0.35)
+    dim = (image.astype(np.float32) * 0.1).astype(np.uint8)
+    found = mtcnn.detect(dim)
+    assert found.shape == (1, 4) and abs(found[0, 0] + found[0, 2] / 2 - cx) < 0.2 * found[0, 2]
+    plain = MtcnnDetector(FaceSearchConfig(local_contrast=False))
+    assert plain.detect(dim).shape == (0, 4)
+    assert plain.detect(image).shape == (1, 4)
+
+
 def test_grey_input_is_read(mtcnn):
     image, _ = _face_scene()
     assert mtcnn.detect(cv2.cvtColor(image, cv2.COLOR_BGR2GRAY)).shape == (1, 4)
@@ -79,13 +97,33 @@ def test_grey_input_is_read(mtcnn):
 
 def test_haar_boxes_convention():
     corners = np.array([[10.0, 20.0, 49.0, 73.0]])  # 40 x 54 pixels
-    x, y, w, h = haar_boxes(corners)[0]
-    assert w == pytest.approx(1.10 * np.sqrt(40 * 54)) and w == h
-    assert x + w / 2 == pytest.approx(30.0) and y + h / 2 == pytest.approx(47.0)
+    landmarks = np.array([[[20, 40], [40, 40], [30, 50], [22, 60], [38, 60]]], float)  # mean 30, 50
+    x, y, w, h = haar_boxes(corners, landmarks)[0]
+    side = np.sqrt(40 * 54)
+    assert w == pytest.approx(HAAR_SIDE * side) and w == h
+    assert x + w / 2 == pytest.approx(30.0)
+    assert y + h / 2 == pytest.approx(50.0 - LANDMARKS_BELOW_CENTRE * side)
+
+
+def test_two_views_of_a_face_agree_on_its_position(mtcnn):
+    """The landmarks' centre moves with the face to within a fraction of a pixel (the box of
+    MTCNN within about a pixel: 0.23 vs 1.0 px standard deviation of the disparity measured on
+    pasted faces); here the same face pasted at whole-pixel shifts."""
+    face = cv2.imread(str(ASSET_FACE))
+    errors = []
+    for shift in range(0, 24, 3):
+        image = textured_background(360, 480, np.random.default_rng(shift))
+        x, y = 180 + shift, 100 + shift // 2
+        image[y : y + face.shape[0], x : x + face.shape[1]] = face
+        bx, by, bw, _ = mtcnn.detect(image)[0]
+        errors.append((bx + bw / 2 - x, by + bw / 2 - y))
+    spread = np.std(np.array(errors, float), axis=0)
+    assert np.all(spread < 1.0), spread
 
 
 def test_factory_names_the_detector():
-    assert isinstance(make_face_detector(FaceSearchConfig()), FaceDetector)
+    assert isinstance(make_face_detector(FaceSearchConfig()), MtcnnDetector)  # the default
+    assert isinstance(make_face_detector(FaceSearchConfig(detector="haar")), FaceDetector)
     assert isinstance(make_face_detector(FaceSearchConfig(detector="mtcnn")), MtcnnDetector)
     assert make_face_detector(FaceSearchConfig(detector="mtcnn"), roi_pad=0.0).roi_pad == 0.0
     with pytest.raises(ConfigError) as err:

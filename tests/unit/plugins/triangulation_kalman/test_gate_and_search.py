@@ -143,19 +143,16 @@ def test_the_skin_gate_misses_the_face_the_whole_image_has(
     stereo_rig, skin_model, mismatched_colour_sequence
 ):
     frames, truth = mismatched_colour_sequence
-    gated = FaceSearch(FaceSearchConfig(), skin_model=skin_model)
-    whole = FaceSearch(FaceSearchConfig(use_skin_roi=False))
+    gated = FaceSearch(FaceSearchConfig(use_skin_roi=True), skin_model=skin_model)
+    whole = FaceSearch(FaceSearchConfig())  # the default: the whole image
     for frame in frames:
         assert len(gated.boxes(frame)[0]) >= 1 and len(gated.boxes(frame)[1]) == 0
         assert all(len(b) >= 1 for b in whole.boxes(frame))
     for fallback in (True, False):
+        gate = {"use_skin_roi": True, "whole_image_fallback": fallback}
         for tracker in (
-            TriangulationKalmanTracker(
-                stereo_rig, TriangulationKalmanParams(whole_image_fallback=fallback), skin_model
-            ),
-            TriangulationRawTracker(
-                stereo_rig, TriangulationRawParams(whole_image_fallback=fallback), skin_model
-            ),
+            TriangulationKalmanTracker(stereo_rig, TriangulationKalmanParams(**gate), skin_model),
+            TriangulationRawTracker(stereo_rig, TriangulationRawParams(**gate), skin_model),
         ):
             estimates = [tracker.step(f) for f in frames]
             if fallback:
