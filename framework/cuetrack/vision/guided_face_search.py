@@ -100,7 +100,7 @@ class GuidedFaceSearch:
     # -- searches of one camera -------------------------------------------------------------
 
     def whole(self, frame: Frame, cam: int, expected_width: float | None = None) -> np.ndarray:
-        """``(K, 4) int32`` Viola-Jones boxes over the whole image of camera ``cam``; cached.
+        """``(K, 4) int32`` face boxes over the whole image of camera ``cam``; cached.
 
         The image is searched at ``max_detect_width`` at most, and reduced further when the
         ``expected_width`` (pixels) of the face is more than twice the detector's smallest face

@@ -13,5 +13,5 @@ def cuetrack_register_cues(register: RegisterCue) -> None:
         "face",
         "cuetrack_plugins.face_cue.cue:build_face_cue",
         schema=FaceCueParams,
-        summary="Viola-Jones faces near the particle cloud, triangulated: a robust 3D measurement",
+        summary="faces detected near the particle cloud, triangulated: a robust 3D measurement",
     )

@@ -1,6 +1,7 @@
 """The paper's automatic user detection as an initialiser (Sec. 6, Eqs. 20-24).
 
-Skin regions -> Viola-Jones faces in every camera -> the geometrically consistent face
+Faces in every camera (the default: MTCNN over the whole image; the paper's: Viola-Jones inside
+skin regions, ``detector=haar use_skin_roi=true``) -> the geometrically consistent face
 combination -> triangulated head centre ``x_f`` and radius ``r_0`` -> particles drawn around
 ``(x_f, v = 0, r_0)`` (Eq. 23) with log weights of a Gaussian in their distance to ``x_f`` (Eq. 24).
 """

@@ -13,5 +13,5 @@ def cuetrack_register_initialisers(register: RegisterInitialiser) -> None:
         "face_detection",
         "cuetrack_plugins.face_detection.initialiser:build",
         schema=FaceDetectionParams,
-        summary="skin regions + Viola-Jones faces in every camera, triangulated (paper Sec. 6)",
+        summary="faces in every camera (MTCNN; or the paper's skin regions + Viola-Jones), triangulated (paper Sec. 6)",
     )

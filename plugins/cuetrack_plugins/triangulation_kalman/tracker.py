@@ -1,7 +1,8 @@
 """Bottom-up baseline: faces detected and triangulated every frame, Kalman-smoothed and gated.
 
-Each frame: Viola-Jones faces in every camera (near the predicted face first, then inside skin
-regions, then over the whole image where those find nothing:
+Each frame: faces in every camera (``detector``: MTCNN by default, or Viola-Jones; near the
+predicted face first, then over the whole image, or inside skin regions and then the whole image
+where those find nothing:
 :class:`~cuetrack.vision.guided_face_search.GuidedFaceSearch`), every geometrically consistent
 combination of one box per camera triangulated (lens distortion undone,
 :func:`~cuetrack.geometry.triangulation.triangulate_rays`), and a constant-velocity Kalman filter

@@ -1,7 +1,7 @@
 """The paper's bottom-up method (Sec. 6) as a tracker: each frame's triangulated face, nothing else.
 
-Every frame: Viola-Jones faces in every camera (inside skin regions; the whole image where those
-find none, :class:`~cuetrack.vision.guided_face_search.GuidedFaceSearch`), the geometrically best
+Every frame: faces in every camera (``detector``: MTCNN by default, or Viola-Jones; over the
+whole image, or inside skin regions and the whole image where those find none, :class:`~cuetrack.vision.guided_face_search.GuidedFaceSearch`), the geometrically best
 combination of one box per camera triangulated with the lens distortion undone. No smoothing, no
 memory: the estimate is NaN in a frame without a consistent face, and jumps with the detections.
 """
