@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import xml.etree.ElementTree as ET
-
 import cv2
 import numpy as np
 import pytest
@@ -19,15 +17,6 @@ def detector() -> FaceDetector:
     return FaceDetector()
 
 
-def _annotations(xml_path):
-    """(file, (K, 4) boxes) of a dlib imglab XML file."""
-    for image in ET.parse(xml_path).getroot().iter("image"):
-        boxes = np.array(
-            [[int(b.get(k)) for k in ("left", "top", "width", "height")] for b in image.iter("box")]
-        ).reshape(-1, 4)
-        yield xml_path.parent / image.get("file"), boxes
-
-
 def test_missing_cascade_is_a_one_line_config_error():
     with pytest.raises(ConfigError) as err:
         FaceDetector(FaceSearchConfig(cascade="no_such_cascade.xml"))
@@ -41,10 +30,10 @@ def test_cascade_by_path(detector):
     assert FaceDetector(FaceSearchConfig(cascade=path)).cascade_name == path
 
 
-def test_dlib_testing_faces_recall(shared_data, detector):
+def test_dlib_testing_faces_recall(dlib_faces, detector):
     """README: 25/25 faces with 5 false positives at scale 1.1, minNeighbors 4 (IoU > 0.3)."""
     found = total = false_pos = 0
-    for path, truth in _annotations(shared_data / "dlib_faces" / "testing.xml"):
+    for path, truth in dlib_faces["testing.xml"]:
         boxes = detector.detect(cv2.imread(str(path)))
         assert boxes.dtype == np.int32 and boxes.shape[1] == 4
         iou = box_iou(truth, boxes)

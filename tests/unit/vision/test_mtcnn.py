@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import xml.etree.ElementTree as ET
 from pathlib import Path
 
 import cv2
@@ -28,15 +27,6 @@ ASSET_FACE = Path(__file__).parents[3] / "framework" / "cuetrack" / "sim" / "ass
 @pytest.fixture(scope="module")
 def mtcnn() -> MtcnnDetector:
     return MtcnnDetector()
-
-
-def _annotations(xml_path):
-    """(file, (K, 4) boxes) of a dlib imglab XML file."""
-    for image in ET.parse(xml_path).getroot().iter("image"):
-        boxes = np.array(
-            [[int(b.get(k)) for k in ("left", "top", "width", "height")] for b in image.iter("box")]
-        ).reshape(-1, 4)
-        yield xml_path.parent / image.get("file"), boxes
 
 
 def _face_scene(scale: float = 1.0) -> tuple[np.ndarray, tuple[float, float]]:
@@ -132,14 +122,14 @@ def test_factory_names_the_detector():
     assert "\n" not in str(err.value)
 
 
-def test_dlib_faces_recall_beats_the_cascade(shared_data, mtcnn):
+def test_dlib_faces_recall_beats_the_cascade(dlib_faces, mtcnn):
     """Measured: MTCNN 25/25 (testing) + 17/18 (training), no false box; Haar 25 + 14, 3 false."""
     found = {"mtcnn": 0, "haar": 0}
     false_pos = {"mtcnn": 0, "haar": 0}
     total = 0
     haar = FaceDetector()
     for name in ("testing.xml", "training.xml"):
-        for path, truth in _annotations(shared_data / "dlib_faces" / name):
+        for path, truth in dlib_faces[name]:
             image = cv2.imread(str(path))
             total += truth.shape[0]
             for key, det in (("mtcnn", mtcnn), ("haar", haar)):
