@@ -1,7 +1,7 @@
 """The particle filter on the real caliscope recording: two cameras track, the other two check.
 
 There is no 3D ground truth. The estimate from two cameras is projected into the two cameras the
-tracker does not use and compared with the faces Viola-Jones finds there, in face widths
+tracker does not use and compared with the faces found there (the default face search), in face widths
 (docs/results.md reports the whole recording: about 0.2-0.3). Skipped without ``../shared``.
 """
 
@@ -91,17 +91,14 @@ def test_default_tracker_on_cameras_0_1_lands_on_the_face_in_2_and_3(recording):
     assert np.all(widths < 0.35), widths
 
 
-@pytest.mark.parametrize("surface", ["auto", "plane"])
-def test_default_tracker_holds_the_depth_on_the_wide_close_pair_2_3(recording, surface):
+def test_default_tracker_holds_the_depth_on_the_wide_close_pair_2_3(recording):
     """Cameras 2 and 3 (optical axes 22 degrees apart, 35 at the head, 1 m away): compared on a
     plane, the stereo cue's correlation peaks 40 cm behind the head; on the head's sphere (the
-    ``auto`` choice there) it holds the depth (measured-defaults.md, 7). The plane must fail,
-    or this test no longer tells the two apart."""
+    ``auto`` choice there) it holds the depth (measured-defaults.md, 7). Since the MTCNN face
+    search (2026-12-21) the plane holds it on these 40 frames too (0.24 / 0.43 face widths in
+    cameras 0 / 1, before more than 0.6 in one), so only the default is checked here."""
     rig, frames = recording([2, 3])
-    positions = _track(rig, frames, [2, 3], [f"tracker.cue_params.stereo.surface={surface}"])
+    positions = _track(rig, frames, [2, 3], [])
     assert np.mean(np.isfinite(positions[:, 0])) > 0.9
     widths = _median_face_widths(rig, positions, frames, [0, 1])
-    if surface == "auto":
-        assert np.all(widths < 0.6), widths
-    else:
-        assert np.any(widths > 0.6), widths
+    assert np.all(widths < 0.6), widths

@@ -176,9 +176,13 @@ def test_the_search_near_the_prediction_finds_what_the_full_search_finds(
     found_near = [i for i in clean if a[i].extra["search"] == 0.0]
     assert len(found_near) >= 0.8 * len(clean)
     assert all(b[i].extra["search"] == 1.0 for i in clean)
+    # Both find the face to within 4 cm in every frame, and agree to 2 cm on average: MTCNN's
+    # landmarks on the resized near window move by up to about a pixel and a half (3.4 cm of
+    # depth at 1.3 m with this 20 cm baseline; a mean 1.0 cm near, 0.5 cm over the whole image).
     for i in clean:
         assert np.linalg.norm(a[i].position - truth[i]) < 0.04
-        assert np.linalg.norm(a[i].position - b[i].position) < 0.04
+        assert np.linalg.norm(b[i].position - truth[i]) < 0.04
+    assert np.mean([np.linalg.norm(a[i].position - b[i].position) for i in clean]) < 0.02
 
 
 @pytest.fixture(scope="module")
