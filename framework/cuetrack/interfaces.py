@@ -261,6 +261,35 @@ class CandidateInitialiser(Initialiser, Protocol):
         ...
 
 
+class FoundHead(Protocol):
+    """A head an initialiser found (a face match): where and how large."""
+
+    position: np.ndarray
+    """(3,) float64, reference metres."""
+    radius: float
+    """Metres."""
+
+
+@runtime_checkable
+class ProposingInitialiser(Initialiser, Protocol):
+    """An initialiser that can find the head in a frame while a track runs (optional).
+
+    The particle filter draws a share of its particles around what it finds
+    (``tracker.proposal``): the search near the cloud every step, the whole images now and then.
+    """
+
+    def detect(self, frame: Frame) -> FoundHead | None:
+        """The head found anywhere in ``frame`` (the costly search), or None."""
+        ...
+
+    def detect_near(
+        self, frame: Frame, position: np.ndarray, cov: np.ndarray, radius: float
+    ) -> FoundHead | None:
+        """The head found near a predicted one (position ``(3,)``, its covariance ``(3, 3)``,
+        radius in metres): a search of small windows, or None."""
+        ...
+
+
 @runtime_checkable
 class HeadLocalisingCue(Cue, Protocol):
     """A cue that claims to single out the head: the true head outscores a head 0.5 m away.

@@ -1,8 +1,10 @@
 """Real recordings have no 3D ground truth: check a track against the faces the cameras see.
 
 For every frame the track's 3D head position is projected into each camera and compared with the
-centre of the nearest face that the Viola-Jones detector finds there (inside skin regions, as the
-paper's detection phase), or of the point ``--eye-height`` box widths above it (0.116: the eye
+centre of the nearest face that MTCNN finds there over the whole image (:func:`check_search`: the
+check's detector is fixed here, not taken from the trackers' defaults; before 2026-12-21 it was
+the Haar cascade inside skin regions, which found few of the recording's faces in cameras 0 and
+1 and false ones on the ChArUco board), or of the point ``--eye-height`` box widths above it (0.116: the eye
 line, which is the head centre's height by anatomy; ``FaceSearchConfig.eye_height``). Distances
 are in pixels and in face-box widths; the median signed offsets (x right, y down, face widths)
 show a bias that the median distance mixes with the frame-to-frame scatter. Projected into
@@ -29,6 +31,12 @@ from cuetrack.errors import CuetrackError, DataError
 from cuetrack.geometry.rig import Rig
 from cuetrack.vision.face_search import eye_points
 from cuetrack.vision.face_search_config import FaceSearchConfig
+
+
+def check_search(eye_height: float = 0.0) -> FaceSearchConfig:
+    """The face search of the cross-view checks (here and :mod:`cuetrack.evaluation.real_pairs`):
+    MTCNN over the whole image, whatever the trackers' defaults are."""
+    return FaceSearchConfig(detector="mtcnn", use_skin_roi=False, eye_height=eye_height)
 
 
 def nearest_face_distances(
@@ -160,7 +168,7 @@ def main(argv: list[str] | None = None) -> None:
         rig = _rereferenced(rig_all, order, args.cams)
         # The skin plugin's cue hands over its (default) skin model; the core ships none.
         skin = BuildContext(registry=default_host().registry).build("cue", "skin")
-        search = FaceSearch(FaceSearchConfig(eye_height=args.eye_height), skin_model=skin.model)
+        search = FaceSearch(check_search(args.eye_height), skin_model=skin.model)
         frames = caliscope_frames(args.session, args.cams, args.track_cams)
         pixels, widths, offsets = nearest_face_distances(rig, positions, frames, search)
     except CuetrackError as exc:

@@ -4,7 +4,8 @@ A real recording has no 3D ground truth, but it has more cameras than a tracker 
 pair of the recording's cameras this command imports the pair (``cuetrack-import caliscope``:
 sideways cameras turned upright), runs each tracker on it (composed from the ``track`` config as
 ``tracker=NAME``), projects every estimate into the other cameras and compares it with the faces
-Viola-Jones finds there (inside skin regions: the ChArUco board makes false faces elsewhere):
+the check's face search finds there (:func:`cuetrack.evaluation.face_reprojection.check_search`:
+MTCNN over the whole image):
 
 ``median_face_widths``
     median distance from the projected estimate to the nearest face box's point (its centre, or
@@ -46,6 +47,7 @@ import cv2
 import numpy as np
 
 from cuetrack.errors import ConfigError, CuetrackError, DataError
+from cuetrack.evaluation.face_reprojection import check_search
 from cuetrack.geometry.rig import Rig
 from cuetrack.io._csv import atomic_write_text
 from cuetrack.vision.face_search import eye_points
@@ -93,7 +95,7 @@ def camera_frames(
 def detect_faces(
     session: Path, cams: Sequence[int], config: FaceSearchConfig, progress: bool = True
 ) -> dict[int, dict[int, np.ndarray]]:
-    """Skin-gated Viola-Jones boxes of every upright frame: ``{cam: {sync_index: (K, 4) int32}}``."""
+    """Face boxes of every upright frame: ``{cam: {sync_index: (K, 4) int32}}``."""
     from cuetrack.config.build import BuildContext
     from cuetrack.io.caliscope import find_video_folder, read_caliscope_timestamps
     from cuetrack.progress import progress_bar
@@ -280,7 +282,7 @@ def evaluate_recording(
         for c in pair:
             if c not in cams:
                 raise ConfigError(f"--pairs: camera {c} is not in {session} (cameras {cams})")
-    config = FaceSearchConfig()
+    config = check_search()
     boxes = detect_faces(session, cams, config, progress)
     recording = session.resolve().name
     rows: list[PairResult] = []

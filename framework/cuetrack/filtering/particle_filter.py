@@ -29,6 +29,7 @@ import numpy as np
 from cuetrack.config.build import BuildContext
 from cuetrack.errors import ConfigError
 from cuetrack.filtering.cue_contract import no_writes_into_views
+from cuetrack.filtering.proposal import DetectionProposal
 from cuetrack.filtering.settings import ParticleFilterParams, ParticleFilterSettings
 from cuetrack.filtering.sir import MIN_DT, SIRCore, project_particles
 from cuetrack.filtering.supervision import (
@@ -50,6 +51,7 @@ from cuetrack.interfaces import (
     Initialisation,
     Initialiser,
     MotionModel,
+    ProposingInitialiser,
     Resampler,
 )
 from cuetrack.state import POSITION, RADIUS, VELOCITY
@@ -109,6 +111,15 @@ class ParticleFilterTracker:
         self.out_of_view_loss = OutOfViewLoss(settings.loss)
         self.verification = VerificationPolicy(settings.verify)
         self.reacquisition = ReacquisitionPolicy(settings.reacquire)
+        self.proposal: DetectionProposal | None = None
+        if settings.proposal.share > 0:
+            if not isinstance(initialiser, ProposingInitialiser):
+                raise ConfigError(
+                    "tracker.proposal.share > 0 needs an initialiser that finds the head while "
+                    f"tracking (detect and detect_near; face_detection does), not "
+                    f"{type(initialiser).__name__}"
+                )
+            self.proposal = DetectionProposal(settings.proposal, initialiser, rng)
         self.states: np.ndarray | None = None
         self.log_weights: np.ndarray | None = None
         self._last_time = 0.0
@@ -130,6 +141,8 @@ class ParticleFilterTracker:
         self.low_evidence_loss.restart()
         self.out_of_view_loss.restart()
         self.verification.reset()
+        if self.proposal is not None:
+            self.proposal.reset()
 
     @property
     def phase(self) -> str:
@@ -155,6 +168,9 @@ class ParticleFilterTracker:
         dt = max(frame.timestamp - self._last_time, MIN_DT)
         self._last_time = frame.timestamp
         self.states = self.core.propagate(self.states, dt)
+        if self.proposal is not None:
+            assert self.log_weights is not None
+            self.states, self.log_weights = self.proposal.mix(frame, self.states, self.log_weights)
         return self._update(frame, dt=dt)
 
     def _begin_track(self, init: Initialisation, t: float, reacquired: bool = False) -> None:

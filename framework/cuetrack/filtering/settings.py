@@ -82,6 +82,20 @@ class ReacquireSettings:
 
 
 @dataclass
+class ProposalSettings:
+    """Face detections in the proposal (``tracker.proposal.*``; :mod:`cuetrack.filtering.proposal`)."""
+
+    share: float = 0.0
+    """Share of the particles redrawn, each tracking step, around the face the initialiser finds
+    near the cloud (or anywhere in the images, at most every ``whole_every_s``); 0: off."""
+    position_std: float = 0.03
+    """Spread (m) of the redrawn particles around the triangulated face: about its error (a mean
+    3.1 cm on development family scenes, measured-defaults.md section 10)."""
+    whole_every_s: float = 0.5
+    """Search the whole images at most this often (s) when no face is found near the cloud."""
+
+
+@dataclass
 class RefineSettings:
     """The annealed refinement by the refining cues (``tracker.refine.*``; see
     :func:`cuetrack.filtering.sir.refine`)."""
@@ -112,6 +126,7 @@ class ParticleFilterSettings:
     loss: LossSettings = field(default_factory=LossSettings)
     verify: VerifySettings = field(default_factory=VerifySettings)
     reacquire: ReacquireSettings = field(default_factory=ReacquireSettings)
+    proposal: ProposalSettings = field(default_factory=ProposalSettings)
     refine: RefineSettings = field(default_factory=RefineSettings)
 
     def validate(self) -> None:
@@ -121,6 +136,17 @@ class ParticleFilterSettings:
         if not 0.0 <= self.resample_below <= 1.0:
             raise ConfigError(
                 f"tracker.resample_below must be in [0, 1], got {self.resample_below}"
+            )
+        proposal = self.proposal
+        if not 0.0 <= proposal.share <= 1.0:
+            raise ConfigError(f"tracker.proposal.share must be in [0, 1], got {proposal.share}")
+        if not proposal.position_std > 0:
+            raise ConfigError(
+                f"tracker.proposal.position_std must be > 0, got {proposal.position_std}"
+            )
+        if not proposal.whole_every_s >= 0:
+            raise ConfigError(
+                f"tracker.proposal.whole_every_s must be >= 0, got {proposal.whole_every_s}"
             )
         refine = self.refine
         if not (isinstance(refine.layers, int) and refine.layers >= 1):
@@ -179,6 +205,7 @@ class ParticleFilterParams(ParticleFilterSettings):
             loss=self.loss,
             verify=self.verify,
             reacquire=self.reacquire,
+            proposal=self.proposal,
             refine=RefineSettings(
                 layers=r.layers, jitter_m=r.jitter_m, velocity_gain=r.velocity_gain
             ),
@@ -191,6 +218,7 @@ __all__ = [
     "LowEvidenceSettings",
     "ParticleFilterParams",
     "ParticleFilterSettings",
+    "ProposalSettings",
     "ReacquireSettings",
     "RefineParams",
     "RefineSettings",

@@ -86,6 +86,16 @@ class FaceSearchConfig:
         With a budget, the skin regions of the first camera come from its skin map at this scale
         (the blobs of a face are tens of pixels wide; the map and its connected components cost
         a quarter at half size).
+    near_face_px : int
+        The search near a predicted face (the baseline while tracking, the particle filter's
+        detection proposal): its window is resized so that the expected face is this wide (pixels):
+        smaller is faster and less precise. On the simulator's ``walk`` (seed 0, every third
+        frame, the truth's projection as the prediction) the face point triangulated from the
+        near boxes was off by a mean 3.8 cm at 40 px, 3.3 cm at 56 and 3.5 cm at 72 (the full
+        search: 5.7 cm, median 2.8 cm), at about the same cost.
+    near_extent : float
+        Half the near window's side in expected face widths, plus three standard deviations of
+        the predicted position projected into the image.
     max_faces_per_camera : int
         Only the largest this-many boxes of a camera take part in the matching (bounds the
         combinations at ``(max_faces_per_camera + 1) ** C``).
@@ -139,6 +149,8 @@ class FaceSearchConfig:
     search_tile_px: int = 160
     search_overlap_px: int = 64
     skin_roi_scale: float = 0.5
+    near_face_px: int = 56
+    near_extent: float = 1.5
     max_faces_per_camera: int = 6
     max_reprojection_error: float = 0.3
     min_depth: float = 0.2

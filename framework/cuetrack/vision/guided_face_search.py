@@ -49,6 +49,57 @@ def add_new_boxes(kept: np.ndarray, extra: np.ndarray, iou: float = DUPLICATE_IO
     return np.concatenate([kept, extra[new]])
 
 
+def predicted_windows(
+    rig: Rig, position: np.ndarray, cov: np.ndarray, radius: float, extent: float
+) -> tuple[list[np.ndarray], list[float], list[float]]:
+    """Where a predicted head's face is to be searched in every camera.
+
+    Parameters
+    ----------
+    rig : Rig
+    position : (3,) float64
+        Predicted head centre, metres.
+    cov : (3, 3) float64
+        Its covariance.
+    radius : float
+        Head radius, metres (a face box is about a head diameter wide).
+    extent : float
+        Half the window's side in expected face widths, plus three standard deviations of the
+        position projected into the image.
+
+    Returns
+    -------
+    centres : list of (2,) float64
+        Predicted box centre per camera, pixels (NaN behind the camera).
+    widths : list of float
+        Expected box width per camera, pixels (NaN behind the camera).
+    half_sides : list of float
+        Half the window's side per camera, pixels.
+    """
+    # Three standard deviations along each principal axis of the position's covariance,
+    # projected: the image spread per camera (the depth axis, the longest after a start,
+    # moves a face little in the image).
+    values, vectors = np.linalg.eigh(cov)
+    offsets = (3.0 * np.sqrt(np.maximum(values, 0.0)) * vectors).T  # (3, 3) rows
+    points = np.concatenate([position[None], position + offsets, position - offsets])
+    projected, _, _ = rig.project(points)  # (C, 7, 2)
+    distances = np.linalg.norm(projected[:, 1:] - projected[:, :1], axis=2)  # (C, 6)
+    image_spread = np.nan_to_num(np.fmax.reduce(distances, axis=1), nan=0.0)
+    centres, widths, half_sides = [], [], []
+    for c, cam in enumerate(rig.cameras):
+        depth = float(rig.to_camera(position[None], c)[0, 2])
+        if depth <= 0:
+            centres.append(np.full(2, np.nan))
+            widths.append(float("nan"))
+            half_sides.append(float("nan"))
+            continue
+        width = 2.0 * radius * cam.focal / depth
+        centres.append(projected[c, 0])
+        widths.append(width)
+        half_sides.append(extent * width + float(image_spread[c]))
+    return centres, widths, half_sides
+
+
 def best_match(matches: list[FaceMatch]) -> FaceMatch | None:
     """The match with the most views, then the lowest geometric cost (None for no matches)."""
     if not matches:

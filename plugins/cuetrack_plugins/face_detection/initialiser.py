@@ -16,7 +16,14 @@ from cuetrack.errors import ConfigError
 from cuetrack.geometry.rig import Rig
 from cuetrack.interfaces import Frame, Initialisation, TargetInfo
 from cuetrack.state import POSITION, make_states
-from cuetrack.vision.face_search import FaceMatch, FaceSearch, FaceSearchConfig, match_candidates
+from cuetrack.vision.face_search import (
+    FaceMatch,
+    FaceSearch,
+    FaceSearchConfig,
+    match_candidates,
+    valid_matches,
+)
+from cuetrack.vision.guided_face_search import GuidedFaceSearch, best_match, predicted_windows
 from cuetrack_plugins.face_detection.params import FaceDetectionParams
 from cuetrack_plugins.skin.default_model import default_skin_model
 
@@ -96,8 +103,14 @@ class FaceDetectionInitialiser:
         self.params = params
         if skin_model is None:  # the skin plugin's shipped model
             skin_model = default_skin_model()
-        self.search = FaceSearch(
-            FaceSearchConfig.from_params(params), skin_model=skin_model, rig=rig
+        config = FaceSearchConfig.from_params(params)
+        self.search = FaceSearch(config, skin_model=skin_model, rig=rig)
+        # The search near a predicted head (for the particle filter's proposal).
+        self.guided = GuidedFaceSearch(
+            config,
+            skin_model=skin_model,
+            whole_image_fallback=False,
+            near_face_px=config.near_face_px,
         )
         self.last_match: FaceMatch | None = None
 
@@ -106,6 +119,27 @@ class FaceDetectionInitialiser:
         match, _ = self.search.find(frame, self.rig)
         self.last_match = match
         return match
+
+    def detect_near(
+        self, frame: Frame, position: np.ndarray, cov: np.ndarray, radius: float
+    ) -> FaceMatch | None:
+        """The consistent face near a predicted head, or None.
+
+        The detector runs only on a window around the prediction in every camera
+        (:func:`~cuetrack.vision.guided_face_search.predicted_windows`, ``near_extent``), resized
+        so that the expected face is ``near_face_px`` wide: a few milliseconds per camera
+        instead of the whole image.
+        """
+        centres, widths, half_sides = predicted_windows(
+            self.rig, position, cov, radius, self.params.near_extent
+        )
+        boxes = [
+            None
+            if frame.images[c] is None or not np.isfinite(widths[c])
+            else self.guided.near(frame, c, centres[c], widths[c], half_sides[c])
+            for c in range(self.rig.n_cameras)
+        ]
+        return best_match(valid_matches(self.rig, boxes, self.search.config))
 
     def initialise(
         self, frame: Frame, n_particles: int, rng: np.random.Generator

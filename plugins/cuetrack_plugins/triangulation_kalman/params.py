@@ -32,15 +32,6 @@ class TriangulationKalmanParams(FaceSearchConfig, _TrackerName):
         While tracking, search first in a window around the predicted face in every camera
         (:meth:`cuetrack.vision.guided_face_search.GuidedFaceSearch.near`), and the full search
         only where that finds no accepted face.
-    near_face_px : int
-        The near search's window is resized so that the expected face is this wide (pixels):
-        smaller is faster and less precise. On the simulator's ``walk`` (seed 0, every third
-        frame, the truth's projection as the prediction) the face point triangulated from the
-        near boxes was off by a mean 3.8 cm at 40 px, 3.3 cm at 56 and 3.5 cm at 72 (the full
-        search: 5.7 cm, median 2.8 cm), at about the same cost.
-    near_extent : float
-        Half the near window's side in expected face widths, plus three standard deviations of
-        the predicted position projected into the image.
     full_search_every : int
         Also run the full search every this many frames while tracking (0: only when the near
         search fails).
@@ -72,8 +63,6 @@ class TriangulationKalmanParams(FaceSearchConfig, _TrackerName):
 
     whole_image_fallback: bool = True
     near_search: bool = True
-    near_face_px: int = 56
-    near_extent: float = 1.5
     full_search_every: int = 0
     measurement_std: float = 0.01
     centre_std: float = 0.03

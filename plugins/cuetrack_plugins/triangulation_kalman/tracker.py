@@ -23,7 +23,7 @@ from cuetrack.errors import ConfigError
 from cuetrack.geometry.rig import Rig
 from cuetrack.interfaces import Estimate, Frame
 from cuetrack.vision.face_search import FaceMatch, FaceSearchConfig, valid_matches
-from cuetrack.vision.guided_face_search import GuidedFaceSearch, best_match
+from cuetrack.vision.guided_face_search import GuidedFaceSearch, best_match, predicted_windows
 from cuetrack_plugins.skin.default_model import default_skin_model
 from cuetrack_plugins.triangulation_kalman.params import TriangulationKalmanParams
 
@@ -146,31 +146,9 @@ class TriangulationKalmanTracker:
     def _predicted_views(self) -> tuple[list[np.ndarray], list[float], list[float]]:
         """Per camera: predicted face-box centre (pixels), expected box width and window half-side."""
         assert self._kf is not None
-        position = self._kf.x[:3, 0]
-        cov = self._kf.P[:3, :3]
-        # Three standard deviations along each principal axis of the position's covariance,
-        # projected: the image spread per camera (the depth axis, the longest after a start,
-        # moves a face little in the image).
-        values, vectors = np.linalg.eigh(cov)
-        offsets = (3.0 * np.sqrt(np.maximum(values, 0.0)) * vectors).T  # (3, 3) rows
-        points = np.concatenate([position[None], position + offsets, position - offsets])
-        projected, _, _ = self.rig.project(points)  # (C, 7, 2)
-        centres = projected[:, :1]
-        distances = np.linalg.norm(projected[:, 1:] - projected[:, :1], axis=2)  # (C, 6)
-        image_spread = np.nan_to_num(np.fmax.reduce(distances, axis=1), nan=0.0)
-        out_c, out_w, out_h = [], [], []
-        for c, cam in enumerate(self.rig.cameras):
-            depth = float(self.rig.to_camera(position[None], c)[0, 2])
-            if depth <= 0:
-                out_c.append(np.full(2, np.nan))
-                out_w.append(float("nan"))
-                out_h.append(float("nan"))
-                continue
-            width = 2.0 * self._radius * cam.focal / depth  # box width ~ head diameter
-            out_c.append(centres[c, 0])
-            out_w.append(width)
-            out_h.append(self.params.near_extent * width + float(image_spread[c]))
-        return out_c, out_w, out_h
+        return predicted_windows(
+            self.rig, self._kf.x[:3, 0], self._kf.P[:3, :3], self._radius, self.params.near_extent
+        )
 
     def _gated(
         self, boxes: list[np.ndarray | None], prior: np.ndarray, P: np.ndarray

@@ -445,3 +445,12 @@ def test_bad_settings_are_config_errors_naming_the_key(key, settings):
             rng=np.random.default_rng(0),
             settings=settings,
         )
+
+
+def test_a_detection_proposal_needs_an_initialiser_that_finds_the_head():
+    from cuetrack.errors import ConfigError
+    from cuetrack.filtering.settings import ProposalSettings
+
+    with pytest.raises(ConfigError, match=r"^tracker.proposal.share > 0 needs .* not StartAt$"):
+        _tracker(_rig(), np.zeros(3), 0, proposal=ProposalSettings(share=0.2))
+    assert _tracker(_rig(), np.zeros(3), 0).proposal is None  # off by default

@@ -140,3 +140,15 @@ def test_candidates_offer_the_head_the_detector_misses(stereo_rig, face_template
 def test_blobs_cut_by_the_image_border_are_no_candidates():
     boxes = np.array([[0, 100, 30, 30], [100, 100, 30, 30], [610, 5, 30, 30], [600, 440, 30, 30]])
     np.testing.assert_array_equal(inside_border(boxes, 640, 480), boxes[[1, 3]])
+
+
+def test_detect_near_finds_the_face_where_the_cloud_is(stereo_rig, face_template, skin_model):
+    """The particle filter's proposal: the face near a predicted head, none near a wrong one."""
+    views = render_head_views(stereo_rig, face_template, HEAD, RADIUS, _backgrounds(stereo_rig))
+    init = FaceDetectionInitialiser(stereo_rig, FaceDetectionParams(), skin_model=skin_model)
+    frame = _frame(views)
+    cov = np.diag([0.05, 0.05, 0.1]) ** 2
+    near = init.detect_near(frame, HEAD + np.array([0.04, 0.02, 0.08]), cov, RADIUS)
+    assert near is not None and np.linalg.norm(near.position - HEAD) < 0.03
+    far = HEAD + np.array([0.6, 0.0, 0.0])  # the window there holds no face
+    assert init.detect_near(_frame(views), far, cov, RADIUS) is None
