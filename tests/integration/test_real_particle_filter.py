@@ -1,7 +1,7 @@
 """The particle filter on the real caliscope recording: two cameras track, the other two check.
 
 There is no 3D ground truth. The estimate from two cameras is projected into the two cameras the
-tracker does not use and compared with the faces found there (the default face search), in face widths
+tracker does not use and compared with the faces found there (the checks' own search, MTCNN), in face widths
 (docs/results.md reports the whole recording: about 0.2-0.3). Skipped without ``../shared``.
 """
 
@@ -13,7 +13,7 @@ import pytest
 from cuetrack.cli.common import prepare_plugins
 from cuetrack.config.build import BuildContext, build_tracker
 from cuetrack.interfaces import Frame
-from cuetrack.vision.face_search import FaceSearch, FaceSearchConfig
+from cuetrack.vision.face_search import FaceSearch
 
 N_FRAMES = 40  # about 7 s of the 6 fps recording; the wide pair's drift starts after 2 s
 FPS = 6.0
@@ -66,14 +66,14 @@ def _track(rig, frames, cams: list[int], overrides: list[str]) -> np.ndarray:
 
 def _median_face_widths(rig, positions: np.ndarray, frames, cams: list[int]) -> np.ndarray:
     """Per camera of ``cams``: median distance of the projected estimate to the nearest face."""
-    from cuetrack.evaluation.face_reprojection import nearest_face_distances
+    from cuetrack.evaluation.face_reprojection import check_search, nearest_face_distances
 
     checked = (
         tuple(image if c in cams else None for c, image in enumerate(f.images)) for f in frames
     )
     from cuetrack_plugins.skin.default_model import default_skin_model
 
-    search = FaceSearch(FaceSearchConfig(), skin_model=default_skin_model())
+    search = FaceSearch(check_search(), skin_model=default_skin_model())
     _, widths, _ = nearest_face_distances(rig, positions, checked, search)
     out = []
     for c in cams:
