@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import signal
 from pathlib import Path
 
 import numpy as np
@@ -43,3 +44,12 @@ def skin_model(shared_data):
         return default_skin_model()
     except DataError:  # the shipped model not built yet: train the same one from the UCI data
         return SkinModel.from_uci_file(shared_data / "uci_skin_segmentation" / "Skin_NonSkin.txt")
+
+
+def pytest_configure(config: pytest.Config) -> None:
+    """A suite started in the background of a non-interactive shell (``cmd &``) inherits SIGINT
+    ignored, and every command a test starts would too (an ignored signal survives exec): the
+    Ctrl-C tests then saw their commands run to the end. Python's own handler is restored, so
+    the commands start with the default."""
+    if signal.getsignal(signal.SIGINT) == signal.SIG_IGN:
+        signal.signal(signal.SIGINT, signal.default_int_handler)
