@@ -14,6 +14,7 @@ both see exactly the same detections:
 
 from __future__ import annotations
 
+import dataclasses
 import itertools
 from dataclasses import dataclass
 from typing import Any
@@ -388,14 +389,9 @@ class FaceSearch:
         if skin_model is None and config.use_skin_roi:
             raise ValueError("FaceSearch: use_skin_roi needs a skin_model")
         self.skin_model = skin_model
-        c = config
-        # Everything the boxes depend on: frames are shared between components via the cache.
-        self._cache_key = (
-            "face_boxes", c.use_skin_roi, c.skin_threshold, c.skin_min_area, c.skin_pad,
-            c.detector, c.min_confidence, c.local_contrast, c.cascade, c.scale_factor, c.min_neighbors, c.min_size, c.max_size, c.equalise,
-            c.roi_pad, c.max_detect_width, id(skin_model), c.search_budget_px, c.search_tile_px,
-            c.search_overlap_px, c.skin_roi_scale, id(rig),
-        )  # fmt: skip
+        # Everything the boxes depend on (every setting: none is forgotten when one is added);
+        # frames are shared between components via the cache.
+        self._cache_key = ("face_boxes", dataclasses.astuple(config), id(skin_model), id(rig))
 
     @property
     def budgeted(self) -> bool:

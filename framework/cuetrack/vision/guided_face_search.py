@@ -21,6 +21,7 @@ module leaves unchanged).
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Sequence
 from typing import Any
 
@@ -119,14 +120,15 @@ class GuidedFaceSearch:
     whole_image_fallback : bool
         :meth:`full` searches the whole image of a camera where the skin-gated search finds no
         face. False: the paper's skin-gated search alone.
-    near_face_px : int
-        The near search resizes its window so that the expected face is this wide (pixels; the
-        default frontal cascade's windows start at 24 pixels, 0.6 of 40).
     rig : Rig, optional
         With a rig and ``config.search_budget_px > 0`` the searches without a prediction fit a
         frame (:mod:`cuetrack.vision.budgeted_search`): :meth:`full` and :meth:`union` search
         one camera in turn within the budget (its skin regions, then its whole image where they
         hold no face) and the other cameras along the epipolar segments of its boxes.
+    gated : FaceSearch, optional
+        The face search of skin regions to use (a caller that has one shares its detector and
+        per-frame boxes); default: a new one of ``config``. The near search's window size is
+        ``config.near_face_px``.
     """
 
     def __init__(
@@ -134,19 +136,14 @@ class GuidedFaceSearch:
         config: FaceSearchConfig,
         skin_model: Any = None,
         whole_image_fallback: bool = True,
-        near_face_px: int = 56,
         rig: Rig | None = None,
+        gated: FaceSearch | None = None,
     ) -> None:
         self.config = config
-        self.gated = FaceSearch(config, skin_model=skin_model, rig=rig)
+        self.gated = FaceSearch(config, skin_model=skin_model, rig=rig) if gated is None else gated
         self.detector = self.gated.detector
         self.whole_image_fallback = bool(whole_image_fallback) and config.use_skin_roi
-        self.near_face_px = int(near_face_px)
-        c = config
-        self._whole_key = (
-            "whole_image_boxes", c.detector, c.min_confidence, c.local_contrast, c.cascade, c.scale_factor, c.min_neighbors, c.min_size,
-            c.max_size, c.equalise,
-        )  # fmt: skip
+        self._whole_key = ("whole_image_boxes", dataclasses.astuple(config))
 
     # -- searches of one camera -------------------------------------------------------------
 
@@ -200,7 +197,7 @@ class GuidedFaceSearch:
         y1 = int(min(height, np.ceil(centre[1] + half_side) + 1))
         if x1 - x0 < NEAR_SIZE_RANGE[0] * width or y1 - y0 < NEAR_SIZE_RANGE[0] * width:
             return empty  # the window is (nearly) outside the image
-        scale = min(1.0, self.near_face_px / width)
+        scale = min(1.0, self.config.near_face_px / width)
         pixels = detector_image(frame, cam, self.detector)
         assert pixels is not None
         crop = pixels[y0:y1, x0:x1]

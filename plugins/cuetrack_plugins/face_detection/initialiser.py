@@ -106,12 +106,7 @@ class FaceDetectionInitialiser:
         config = FaceSearchConfig.from_params(params)
         self.search = FaceSearch(config, skin_model=skin_model, rig=rig)
         # The search near a predicted head (for the particle filter's proposal).
-        self.guided = GuidedFaceSearch(
-            config,
-            skin_model=skin_model,
-            whole_image_fallback=False,
-            near_face_px=config.near_face_px,
-        )
+        self.guided = GuidedFaceSearch(config, whole_image_fallback=False, gated=self.search)
         self.last_match: FaceMatch | None = None
 
     def detect(self, frame: Frame) -> FaceMatch | None:

@@ -11,47 +11,57 @@ import numpy as np
 from cuetrack.vision.kernels import compile_loop, enabled
 
 
+def _ellipse_sums_py(cu, cv, dx, dy, points, normals, gx, gy):
+    """One particle's sum of |n . g|, sum of |g| and count of outline points inside the gradient
+    crop; the count is -1 when the particle has no outline (``down`` zero or not finite).
+
+    ``cu, cv``: ellipse centre in crop pixels; ``dx, dy``: one head radius down (pixels)."""
+    h, w = gx.shape
+    rx, ry = dy, -dx  # right: down turned a quarter
+    length = math.sqrt(dx * dx + dy * dy)
+    if not (length > 0.0 and math.isfinite(cu + cv + length)):
+        return 0.0, 0.0, -1
+    inv = 1.0 / length
+    aligned = 0.0
+    magnitude = 0.0
+    count = 0
+    for j in range(points.shape[0]):
+        u = cu + points[j, 0] * rx + points[j, 1] * dx
+        v = cv + points[j, 0] * ry + points[j, 1] * dy
+        if u < 0.0 or v < 0.0:
+            continue
+        b = int(u)
+        a = int(v)
+        if b >= w - 1 or a >= h - 1:
+            continue
+        fu = u - b
+        fv = v - a
+        # The numpy twin's order of operations, so both paths agree to rounding.
+        sx = (gx[a, b] * (1 - fu) + gx[a, b + 1] * fu) * (1 - fv) + (
+            gx[a + 1, b] * (1 - fu) + gx[a + 1, b + 1] * fu
+        ) * fv
+        sy = (gy[a, b] * (1 - fu) + gy[a, b + 1] * fu) * (1 - fv) + (
+            gy[a + 1, b] * (1 - fu) + gy[a + 1, b + 1] * fu
+        ) * fv
+        nx = (normals[j, 0] * rx + normals[j, 1] * dx) * inv
+        ny = (normals[j, 0] * ry + normals[j, 1] * dy) * inv
+        aligned += abs(sx * nx + sy * ny)
+        magnitude += math.sqrt(sx * sx + sy * sy)
+        count += 1
+    return aligned, magnitude, count
+
+
+# Compiled before the loops that call it (numba resolves the global when it compiles them).
+_ellipse_sums = compile_loop(_ellipse_sums_py)
+
+
 def _outline_sums_py(uv0, down, points, normals, gx, gy, gy0, gx0, out):
     """Per particle: sum of |n . g|, sum of |g| and the count of points inside the gradient crop."""
-    n = uv0.shape[0]
-    k = points.shape[0]
-    h, w = gx.shape
-    for p in range(n):
-        aligned = 0.0
-        magnitude = 0.0
-        count = 0
-        dx, dy = down[p, 0], down[p, 1]
-        rx, ry = dy, -dx  # right: down turned a quarter
-        length = math.sqrt(dx * dx + dy * dy)
-        cu, cv = uv0[p, 0] - gx0, uv0[p, 1] - gy0
-        if not (length > 0.0 and math.isfinite(cu + cv + length)):
-            out[p, 0], out[p, 1], out[p, 2] = 0.0, 0.0, 0.0
-            continue
-        inv = 1.0 / length
-        for j in range(k):
-            u = cu + points[j, 0] * rx + points[j, 1] * dx
-            v = cv + points[j, 0] * ry + points[j, 1] * dy
-            if u < 0.0 or v < 0.0:
-                continue
-            b = int(u)
-            a = int(v)
-            if b >= w - 1 or a >= h - 1:
-                continue
-            fu = u - b
-            fv = v - a
-            # The numpy twin's order of operations, so both paths agree to rounding.
-            sx = (gx[a, b] * (1 - fu) + gx[a, b + 1] * fu) * (1 - fv) + (
-                gx[a + 1, b] * (1 - fu) + gx[a + 1, b + 1] * fu
-            ) * fv
-            sy = (gy[a, b] * (1 - fu) + gy[a, b + 1] * fu) * (1 - fv) + (
-                gy[a + 1, b] * (1 - fu) + gy[a + 1, b + 1] * fu
-            ) * fv
-            nx = (normals[j, 0] * rx + normals[j, 1] * dx) * inv
-            ny = (normals[j, 0] * ry + normals[j, 1] * dy) * inv
-            aligned += abs(sx * nx + sy * ny)
-            magnitude += math.sqrt(sx * sx + sy * sy)
-            count += 1
-        out[p, 0], out[p, 1], out[p, 2] = aligned, magnitude, count
+    for p in range(uv0.shape[0]):
+        aligned, magnitude, count = _ellipse_sums(
+            uv0[p, 0] - gx0, uv0[p, 1] - gy0, down[p, 0], down[p, 1], points, normals, gx, gy
+        )
+        out[p, 0], out[p, 1], out[p, 2] = aligned, magnitude, max(count, 0)
 
 
 _outline_sums_nb = compile_loop(_outline_sums_py)
@@ -94,44 +104,14 @@ def _outline_log_lik_py(
     uv0, down, points, normals, gx, gy, gy0, gx0, floor, min_count, sharpness, unseen, total
 ):
     """``total[p] += sharpness * (score - 1)`` (``unseen`` where not scored) of one camera:
-    :func:`_outline_sums_py`'s sums, then the cue's score, in the numpy path's operations."""
-    n = uv0.shape[0]
-    k = points.shape[0]
-    h, w = gx.shape
-    for p in range(n):
-        aligned = 0.0
-        magnitude = 0.0
-        count = 0
-        dx, dy = down[p, 0], down[p, 1]
-        rx, ry = dy, -dx
-        length = math.sqrt(dx * dx + dy * dy)
-        cu, cv = uv0[p, 0] - gx0, uv0[p, 1] - gy0
-        if not (length > 0.0 and math.isfinite(cu + cv + length)):
+    :func:`_ellipse_sums_py`'s sums, then the cue's score, in the numpy path's operations."""
+    for p in range(uv0.shape[0]):
+        aligned, magnitude, count = _ellipse_sums(
+            uv0[p, 0] - gx0, uv0[p, 1] - gy0, down[p, 0], down[p, 1], points, normals, gx, gy
+        )
+        if count < 0:
             total[p] += unseen
             continue
-        inv = 1.0 / length
-        for j in range(k):
-            u = cu + points[j, 0] * rx + points[j, 1] * dx
-            v = cv + points[j, 0] * ry + points[j, 1] * dy
-            if u < 0.0 or v < 0.0:
-                continue
-            b = int(u)
-            a = int(v)
-            if b >= w - 1 or a >= h - 1:
-                continue
-            fu = u - b
-            fv = v - a
-            sx = (gx[a, b] * (1 - fu) + gx[a, b + 1] * fu) * (1 - fv) + (
-                gx[a + 1, b] * (1 - fu) + gx[a + 1, b + 1] * fu
-            ) * fv
-            sy = (gy[a, b] * (1 - fu) + gy[a, b + 1] * fu) * (1 - fv) + (
-                gy[a + 1, b] * (1 - fu) + gy[a + 1, b + 1] * fu
-            ) * fv
-            nx = (normals[j, 0] * rx + normals[j, 1] * dx) * inv
-            ny = (normals[j, 0] * ry + normals[j, 1] * dy) * inv
-            aligned += abs(sx * nx + sy * ny)
-            magnitude += math.sqrt(sx * sx + sy * sy)
-            count += 1
         counted = float(count)
         denominator = max(magnitude + floor * counted, 1e-12)
         score = aligned / denominator

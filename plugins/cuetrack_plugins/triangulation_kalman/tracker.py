@@ -98,7 +98,6 @@ class TriangulationKalmanTracker:
             self.config,
             skin_model=skin_model,
             whole_image_fallback=params.whole_image_fallback,
-            near_face_px=params.near_face_px,
             rig=rig,
         )
         self.reset()
